@@ -1,0 +1,81 @@
+cmake_minimum_required(VERSION 3.25)
+project(flowcal VERSION 0.1.0 LANGUAGES C
+        DESCRIPTION "Camera self-calibration, ego-motion and structure from optical flow")
+
+set(FLOWCAL_REAL "double" CACHE STRING "The real type: float or double")
+set_property(CACHE FLOWCAL_REAL PROPERTY STRINGS float double)
+if(NOT FLOWCAL_REAL MATCHES "^(float|double)$")
+  message(FATAL_ERROR "FLOWCAL_REAL must be float or double, not '${FLOWCAL_REAL}'")
+endif()
+option(FLOWCAL_WERROR "Treat warnings as errors" ON)
+option(FLOWCAL_BUILD_TOOLS "Build the flowcal command-line program" ${PROJECT_IS_TOP_LEVEL})
+
+# Strict C99 with the warnings of STYLE.md, for gcc and clang.
+set(FLOWCAL_C_WARNINGS -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Wdouble-promotion)
+if(FLOWCAL_WERROR)
+  list(APPEND FLOWCAL_C_WARNINGS -Werror)
+endif()
+
+set(FLOWCAL_SOURCES
+  src/pair.c
+  src/normalize.c
+  src/normal_matrix.c
+  src/jacobi.c
+  src/constraint.c
+  src/cubic.c
+  src/seven_point.c
+  src/lmeds.c
+  src/irls.c
+  src/calibrate.c
+  src/reconstruct.c
+  src/solve.c)
+
+add_library(flowcal STATIC ${FLOWCAL_SOURCES})
+add_library(flowcal::flowcal ALIAS flowcal)
+string(TOUPPER "${FLOWCAL_REAL}" _real_uc)
+target_compile_definitions(flowcal PUBLIC FLOWCAL_REAL_${_real_uc}=1)
+target_include_directories(flowcal
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+set_target_properties(flowcal PROPERTIES
+  C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+  OUTPUT_NAME flowcal-${FLOWCAL_REAL}
+  EXPORT_NAME flowcal)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(flowcal PRIVATE ${FLOWCAL_C_WARNINGS})
+endif()
+find_library(FLOWCAL_LIBM m)
+if(FLOWCAL_LIBM)
+  target_link_libraries(flowcal PUBLIC ${FLOWCAL_LIBM})
+endif()
+
+if(FLOWCAL_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
+
+include(CTest)
+if(BUILD_TESTING AND PROJECT_IS_TOP_LEVEL)
+  add_subdirectory(tests)
+endif()
+
+# ---- install: find_package(flowcal CONFIG) and pkg-config ------------------------
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS flowcal EXPORT flowcal-targets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES include/flowcal.h include/flowcal_config.h
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT flowcal-targets NAMESPACE flowcal::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flowcal)
+configure_package_config_file(cmake/flowcal-config.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/flowcal-config.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flowcal)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/flowcal-config-version.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flowcal-config.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/flowcal-config-version.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flowcal)
+configure_file(cmake/flowcal.pc.in ${CMAKE_CURRENT_BINARY_DIR}/flowcal.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flowcal.pc
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

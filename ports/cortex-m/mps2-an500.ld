@@ -1,0 +1,14 @@
+/*
+ * mps2-an500.ld - QEMU "mps2-an500" (MPS2 + AN500 FPGA image, Cortex-M7, FPv5-D16).
+ * Memory map checked with `info mtree` on QEMU 7.2: ZBT SSRAM1 4 MiB at 0x00000000
+ * (mirrored at 0x00400000) holds the vectors and code; ZBT SSRAM2&3 4 MiB at
+ * 0x20000000 holds data, heap and stack. (16 MiB PSRAM is at 0x60000000 on this
+ * image, not 0x21000000 as on AN386; unused here.)
+ */
+MEMORY
+{
+    CODE (rx)  : ORIGIN = 0x00000000, LENGTH = 4M
+    RAM  (rwx) : ORIGIN = 0x20000000, LENGTH = 4M
+}
+
+INCLUDE mps2-sections.ld

@@ -1,0 +1,178 @@
+/*
+ * flowcal_internal.h - the stages of the pipeline and what passes between them.
+ * Not installed. Each stage lives in the .c file named after it; data flows one way:
+ *   normalize -> lmeds (seven_point, cubic) -> irls (normal_matrix, jacobi, constraint)
+ *   -> calibrate -> reconstruct, joined by solve.c.
+ */
+#ifndef FLOWCAL_INTERNAL_H
+#define FLOWCAL_INTERNAL_H
+
+#include "flowcal.h"
+#include "flowcal_port.h"
+
+/*
+ * pi(C, W) in the paper's coordinates (§4): c = (c11, c12, c13, c22, c23, c33) of the
+ * symmetric C and w = (w1, w2, w3) with W = hat(w), i.e. W[0][1] = -w3, W[0][2] = w2,
+ * W[1][2] = -w1 (NOTES.md). "Normalised" means ||C||^2 + ||W||^2 = 1 (Frobenius, §7),
+ * which is the Euclidean norm of the 9-vector of flowcal_cw_to_vec().
+ */
+typedef struct flowcal_cw {
+    flowcal_real c[6];
+    flowcal_real w[3];
+} flowcal_cw;
+
+/* The 9-vector e = [c11, r c12, r c13, c22, r c23, c33, r w1, r w2, r w3], r = sqrt 2,
+ * so that |e|^2 = ||C||^2 + ||W||^2 and the paper's normalisation is |e| = 1. */
+void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9]);
+void flowcal_cw_from_vec(const flowcal_real e[9], flowcal_cw *cw);
+/* Scales to ||C||^2 + ||W||^2 = 1; returns 0 (and leaves cw alone) for the zero pair. */
+int flowcal_cw_normalize(flowcal_cw *cw);
+/* Row-major 3x3 matrices. */
+void flowcal_cw_to_mat(const flowcal_cw *cw, flowcal_real C[9], flowcal_real W[9]);
+void flowcal_cw_from_mat(const flowcal_real C[9], const flowcal_real W[9],
+                         flowcal_cw *cw);
+/* The pair for coordinates m = H^-1 m' : C' = H^T C H, W' = wscale H^T W H. */
+void flowcal_cw_transform(const flowcal_cw *cw, const flowcal_real H[9],
+                          flowcal_real wscale, flowcal_cw *out);
+
+/* ---- normalize.c: Hartley normalisation of positions and velocities ---- */
+
+/* m' = s (m - centroid), mdot' = s tau mdot: mean |m'| = sqrt 2 (Hartley) and median
+ * |mdot'| = sqrt 2. The affine map is the same for both (mdot is its derivative); tau
+ * only changes the unit of time, so that W's columns of the design matrix are as large
+ * as C's. */
+typedef struct flowcal_norm {
+    flowcal_real mx, my;  /* centroid, pixels */
+    flowcal_real s;       /* 1/pixels */
+    flowcal_real tau;     /* time scale: normalised time = time / tau */
+} flowcal_norm;
+
+flowcal_status flowcal_normalize_fit(const flowcal_flow *flow, size_t n,
+                                     flowcal_real *scratch, flowcal_norm *T);
+void flowcal_normalize_point(const flowcal_norm *T, const flowcal_flow *in,
+                             flowcal_real m[2], flowcal_real md[2]);
+/* H with m_pixel -> m' = H m_pixel, for flowcal_cw_transform(). */
+void flowcal_normalize_matrix(const flowcal_norm *T, flowcal_real H[9]);
+
+/* ---- normal_matrix.c: design rows and the 9x9 normal matrix (§7.2, §7.5) ---- */
+
+/* Row u with u . e = m^T W mdot + m^T C m for m = [m0, m1, 1], mdot = [md0, md1, 0]. */
+void flowcal_design_row(const flowcal_real m[2], const flowcal_real md[2],
+                        flowcal_real u[9]);
+
+/* Weighting of a residual (§7.4 and NOTES.md). */
+typedef enum flowcal_weighting {
+    FLOWCAL_W_NONE = 0,     /* algebraic: weight 1 (J1) */
+    FLOWCAL_W_SAMPSON = 1,  /* gradient over x, y, u, v with kappa^2 on u, v */
+    FLOWCAL_W_PAPER = 2     /* the delta of §7.4: gradient over all of m and mdot */
+} flowcal_weighting;
+
+/* Residual r = m^T W mdot + m^T C m and the squared gradient norm g2 that divides r^2
+ * in the chosen distance (g2 = 1 for FLOWCAL_W_NONE). */
+void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
+                      const flowcal_real m[2], const flowcal_real md[2],
+                      flowcal_real *r, flowcal_real *g2);
+
+/* Squared distance r^2 / g2, or FLOWCAL_REAL_MAX when g2 vanishes. */
+flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
+                               flowcal_real kappa2, const flowcal_real m[2],
+                               const flowcal_real md[2]);
+
+/* M = sum over samples with use[i] != 0 (all when use is NULL) of u u^T / g2, g2 from
+ * weight_cw (or 1 when weight_cw is NULL), streamed: no n x 9 matrix is stored.
+ * M is full 9x9, row-major. Returns the number of samples summed. */
+size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                             const flowcal_norm *T, const flowcal_cw *weight_cw,
+                             flowcal_weighting wt, flowcal_real kappa2,
+                             flowcal_real M[81]);
+
+/* ---- jacobi.c: symmetric 9x9 eigen-solve ---- */
+
+#define FLOWCAL_JACOBI_MAX_SWEEPS 50u
+
+/* Eigenvalues of symmetric A (row-major, read only) in ascending order, and the unit
+ * eigenvectors as rows: evec[9k .. 9k+8] belongs to eval[k]. *sweeps (may be NULL)
+ * gets the sweeps used. FLOWCAL_ERR_NO_CONVERGENCE after FLOWCAL_JACOBI_MAX_SWEEPS. */
+flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
+                               flowcal_real evec[81], uint32_t *sweeps);
+
+/* The eigen-solver the pipeline uses (Jacobi, or LAPACKE when configured). */
+flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
+                              flowcal_real evec[81]);
+
+/* ---- constraint.c: the cubic constraint w^T C w = 0 (eq. 13, §7.3) ---- */
+
+/* w^T C w, the cubic form of eq. (13). */
+flowcal_real flowcal_cubic_form(const flowcal_cw *cw);
+
+/* Replaces cw by (C - PCP, W) / sqrt(||C - PCP||^2 + ||W||^2), P = w w^T / |w|^2, the
+ * §7.3 projection with the square root of NOTES.md. FLOWCAL_ERR_NO_TRANSLATION when
+ * W = 0 (nothing to project onto). */
+flowcal_status flowcal_enforce(flowcal_cw *cw);
+
+/* ---- cubic.c: real roots of a cubic ---- */
+
+/* Real roots of a x^3 + b x^2 + c x + d, ascending, into roots[3]; returns their
+ * number (0..3; a repeated root is returned once per multiplicity found). */
+int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_real d,
+                        flowcal_real roots[3]);
+
+/* ---- seven_point.c: the seven-point estimator (§7.1) ---- */
+
+/* From the seven design rows (u . e = 0; row k at rows[9k]), the 1 to 3 normalised pairs on the 2-D null
+ * space that satisfy eq. (13). Returns their number; 0 for a rank-deficient sample. */
+int flowcal_seven_point(const flowcal_real rows[63], flowcal_cw out[3]);
+
+/* ---- lmeds.c: seeded least median of squares (§7.6) ---- */
+
+/* Portable PRNG (xorshift32): the same sequence on every platform and real type. */
+uint32_t flowcal_rand(uint32_t *state);
+/* Seven distinct indices in [0, n), by Floyd's algorithm (exactly seven draws). */
+void flowcal_sample7(uint32_t *state, size_t n, uint32_t idx[7]);
+/* m = ceil(log(1 - P) / log(1 - (1 - eps)^7)), capped to [1, cap] (§7.6). */
+uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap);
+/* k-th smallest of a[0..n-1] (k < n), reordering a; iterative, no recursion. */
+flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k);
+/* Robust sigma = 1.4826 (1 + 5 / (n - 7)) sqrt(median), §7.6. */
+flowcal_real flowcal_robust_sigma(flowcal_real median, size_t n);
+
+typedef struct flowcal_lmeds_out {
+    flowcal_cw cw;          /* the LMedS fit, normalised coordinates */
+    flowcal_real median;    /* its median squared distance */
+    flowcal_real sigma;     /* robust sigma, normalised units */
+    uint32_t samples;       /* samples drawn */
+} flowcal_lmeds_out;
+
+/* LMedS over seven-point samples, then marks mask[i] = 1 for the inliers (distance
+ * <= opt->inlier_k sigma). scratch: n reals. */
+flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                             const flowcal_options *opt, flowcal_weighting wt,
+                             flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
+                             flowcal_lmeds_out *out);
+
+/* ---- irls.c: J1 and iteratively reweighted least squares (§7.2, §7.5) ---- */
+
+/* Fits cw (normalised coordinates) to the samples marked in use: J1, then IRLS unless
+ * opt->estimator is FLOWCAL_EST_J1, enforcing eq. (13) after every step. */
+flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                           const flowcal_norm *T, const flowcal_options *opt,
+                           flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
+                           uint32_t *iterations);
+
+/* ---- calibrate.c: closed-form self-calibration (§5) ---- */
+
+/* Key parameters in the paper's frame from cw with the principal point at the origin
+ * (after the reduction C1 = A2^-T C A2^-1 of §5). v has v3 >= 0 and unit length. */
+typedef struct flowcal_key {
+    flowcal_real f, fdot, omega[3], v[3];
+} flowcal_key;
+
+flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
+                                         flowcal_key *key);
+/* Paper frame -> OpenCV frame: x_cv = diag(-1, -1, 1) x_paper (NOTES.md). */
+void flowcal_key_to_calibration(const flowcal_key *key, flowcal_calibration *calib);
+
+/* Default of opt->degeneracy_tol for the real type. */
+flowcal_real flowcal_default_tol(void);
+
+#endif /* FLOWCAL_INTERNAL_H */

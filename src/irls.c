@@ -1,0 +1,140 @@
+/*
+ * irls.c - least-squares estimates of pi(C, W): J1, the eigenvector of U^T U (§7.2),
+ * then iteratively reweighted least squares (§7.5): reweight by the current estimate's
+ * gradient, take the smallest eigenvector of U^T R U, enforce eq. (13), repeat.
+ */
+#include "flowcal_internal.h"
+
+/*
+ * One step of iterative refinement of the smallest eigenvector e of M = sum w u u^T,
+ * with M's other eigenpairs as the preconditioner: g = sum w u (u . e), recomputed from
+ * the data, and e <- e - sum_k v_k (v_k . g) / lambda_k. Rounding M costs eps ||M|| in
+ * every direction, so the eigenvector of the stored M is off by eps cond(U)^2; the
+ * residuals u . e err like noise on the data instead, which the weak directions see
+ * only through sqrt(lambda_k): the refined e is good to about eps cond(U). That is the
+ * difference between 1e-3 and 1e-4 focal error in single precision.
+ */
+static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                   const flowcal_norm *T, const flowcal_cw *weights, flowcal_weighting wt,
+                   flowcal_real kappa2, const flowcal_real eval[9],
+                   const flowcal_real evec[81], flowcal_real e[9])
+{
+    flowcal_real g[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, norm2 = 0, k;
+    size_t i;
+    int j, q;
+    for (i = 0; i < n; i++) {
+        flowcal_real m[2], md[2], u[9], r = 0, wgt = 1;
+        if (use != NULL && use[i] == 0) {
+            continue;
+        }
+        flowcal_normalize_point(T, &flow[i], m, md);
+        if (weights != NULL && wt != FLOWCAL_W_NONE) {
+            flowcal_real r0, g2;
+            flowcal_residual(weights, wt, kappa2, m, md, &r0, &g2);
+            if (!(g2 > 0)) {
+                continue;
+            }
+            wgt = FLOWCAL_R(1) / g2;
+        }
+        flowcal_design_row(m, md, u);
+        for (j = 0; j < 9; j++) {
+            r += u[j] * e[j];
+        }
+        r *= wgt;
+        for (j = 0; j < 9; j++) {
+            g[j] += r * u[j];
+        }
+    }
+    for (q = 1; q < 9; q++) {
+        const flowcal_real *v = &evec[9 * q];
+        flowcal_real vg = 0;
+        for (j = 0; j < 9; j++) {
+            vg += v[j] * g[j];
+        }
+        vg /= eval[q];
+        for (j = 0; j < 9; j++) {
+            e[j] -= vg * v[j];
+        }
+    }
+    for (j = 0; j < 9; j++) {
+        norm2 += e[j] * e[j];
+    }
+    k = FLOWCAL_R(1) / FLOWCAL_SQRT(norm2);
+    for (j = 0; j < 9; j++) {
+        e[j] *= k;
+    }
+}
+
+static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                           const flowcal_norm *T, const flowcal_cw *weights,
+                           flowcal_weighting wt, flowcal_real kappa2, flowcal_real tol,
+                           flowcal_cw *out)
+{
+    flowcal_real M[81], eval[9], evec[81];
+    flowcal_status st;
+    size_t used = flowcal_normal_matrix(flow, n, use, T, weights, wt, kappa2, M);
+    if (used < FLOWCAL_MIN_POINTS) {
+        return FLOWCAL_ERR_TOO_FEW_INLIERS;
+    }
+    st = flowcal_eigen9(M, eval, evec);
+    if (st != FLOWCAL_OK) {
+        return st;
+    }
+    /* A second eigenvalue as small as the first, relative to the largest, means a
+     * null space of dimension two or more: the data fix no unique pi(C, W) (planar
+     * scene, pure rotation, collinear points). Eigenvalues are squared singular
+     * values, hence tol^2; with tol near sqrt(eps) this is rounding level. */
+    if (!(eval[1] > tol * tol * eval[8])) {
+        return FLOWCAL_ERR_DEGENERATE_DATA;
+    }
+    {
+        flowcal_real e[9];
+        int j;
+        for (j = 0; j < 9; j++) {
+            e[j] = evec[j];
+        }
+        refine(flow, n, use, T, weights, wt, kappa2, eval, evec, e);
+        flowcal_cw_from_vec(e, out);
+    }
+    return flowcal_enforce(out);
+}
+
+flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                           const flowcal_norm *T, const flowcal_options *opt,
+                           flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
+                           uint32_t *iterations)
+{
+    flowcal_real tol = opt->degeneracy_tol;
+    flowcal_status st;
+    uint32_t it = 0;
+
+    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, tol, cw);
+    if (st == FLOWCAL_OK && opt->estimator != FLOWCAL_EST_J1) {
+        for (it = 1; it <= opt->max_iterations; it++) {
+            flowcal_real e0[9], e1[9], dot = 0;
+            flowcal_cw next;
+            int i;
+            st = step(flow, n, use, T, cw, wt, kappa2, tol, &next);
+            if (st != FLOWCAL_OK) {
+                break;
+            }
+            flowcal_cw_to_vec(cw, e0);
+            flowcal_cw_to_vec(&next, e1);
+            for (i = 0; i < 9; i++) {
+                dot += e0[i] * e1[i];
+            }
+            *cw = next;
+            /* Both unit vectors; the eigenvector's sign is arbitrary. */
+            if (FLOWCAL_R(1) - FLOWCAL_FABS(dot) <= opt->tolerance) {
+                break;
+            }
+        }
+        if (it > opt->max_iterations) {
+            it = opt->max_iterations;
+        }
+    }
+    if (iterations != NULL) {
+        *iterations = it;
+    }
+    return st;
+}

@@ -1,0 +1,204 @@
+/*
+ * lmeds.c - least median of squares over seven-point samples (§7.6, after Rousseeuw
+ * and Leroy), with a portable seeded PRNG so that a seed gives the same samples on
+ * every platform and in both real types.
+ */
+#include "flowcal_internal.h"
+
+uint32_t flowcal_rand(uint32_t *state)
+{
+    /* xorshift32 (Marsaglia 2003): 32-bit integer operations only. */
+    uint32_t x = *state;
+    x ^= x << 13;
+    x ^= x >> 17;
+    x ^= x << 5;
+    *state = x;
+    return x;
+}
+
+/* Uniform-enough integer in [0, m) by multiply-shift (Lemire), no division. */
+static uint32_t below(uint32_t *state, uint32_t m)
+{
+    return (uint32_t)(((uint64_t)flowcal_rand(state) * (uint64_t)m) >> 32);
+}
+
+void flowcal_sample7(uint32_t *state, size_t n, uint32_t idx[7])
+{
+    /* Floyd's algorithm: for j = n-7 .. n-1 draw t in [0, j]; take t unless already
+     * taken, then j. Exactly seven draws, every 7-subset equally likely. */
+    uint32_t j, nn = (uint32_t)n;
+    int k = 0, i;
+    for (j = nn - 7u; j < nn; j++) {
+        uint32_t t = below(state, j + 1u);
+        for (i = 0; i < k; i++) {
+            if (idx[i] == t) {
+                t = j;
+                break;
+            }
+        }
+        idx[k++] = t;
+    }
+}
+
+uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap)
+{
+    flowcal_real q = FLOWCAL_R(1), m;
+    int i;
+    for (i = 0; i < 7; i++) {
+        q *= FLOWCAL_R(1) - eps; /* chance that a sample is clean */
+    }
+    if (cap < 1u) {
+        cap = 1u;
+    }
+    if (!(q < 1)) {
+        return 1u;
+    }
+    if (!(q > 0) || !(P < 1)) {
+        return cap;
+    }
+    /* ceil, not the integral part (NOTES.md): eps = 0.2, P = 0.95 give 13. */
+    m = FLOWCAL_CEIL(FLOWCAL_LOG(FLOWCAL_R(1) - P) / FLOWCAL_LOG(FLOWCAL_R(1) - q));
+    if (!(m >= 1)) {
+        return 1u;
+    }
+    return m >= (flowcal_real)cap ? cap : (uint32_t)m;
+}
+
+flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k)
+{
+    size_t lo = 0, hi = n - 1;
+    /* Quickselect with a median-of-three pivot; each pass shrinks [lo, hi] by at
+     * least one, so at most n passes. */
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2u, i = lo, j = hi;
+        flowcal_real x = a[lo], y = a[mid], z = a[hi], pivot;
+        pivot = (x < y) ? ((y < z) ? y : ((x < z) ? z : x))
+                        : ((x < z) ? x : ((y < z) ? z : y));
+        while (i <= j) {
+            flowcal_real t;
+            /* The bounds are only a guard: the pivot is in [lo, hi]. */
+            while (i < hi && a[i] < pivot) {
+                i++;
+            }
+            while (j > lo && pivot < a[j]) {
+                j--;
+            }
+            if (i <= j) {
+                t = a[i];
+                a[i] = a[j];
+                a[j] = t;
+                i++;
+                if (j == 0) {
+                    break;
+                }
+                j--;
+            }
+        }
+        if (k <= j) {
+            hi = j;
+        } else if (k >= i) {
+            lo = i;
+        } else {
+            break; /* j < k < i: a[k] equals the pivot and sits in place */
+        }
+    }
+    return a[k];
+}
+
+flowcal_real flowcal_robust_sigma(flowcal_real median, size_t n)
+{
+    /* §7.6; 1.4826 makes the median of |N(0,1)| one, (1 + 5/(n - 7)) corrects for
+     * small samples. */
+    return FLOWCAL_R(1.4826) * (FLOWCAL_R(1) + FLOWCAL_R(5) / (flowcal_real)(n - 7u)) *
+           FLOWCAL_SQRT(median);
+}
+
+/* Distances of all samples to cw into d; returns how many are within thr2. */
+static size_t distances(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                        const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
+                        flowcal_real *d)
+{
+    size_t i;
+    for (i = 0; i < n; i++) {
+        flowcal_real m[2], md[2];
+        flowcal_normalize_point(T, &flow[i], m, md);
+        d[i] = flowcal_distance2(cw, wt, kappa2, m, md);
+    }
+    return n;
+}
+
+static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
+{
+    size_t i, c = 0;
+    for (i = 0; i < n; i++) {
+        c += (d[i] <= thr2) ? 1u : 0u;
+    }
+    return c;
+}
+
+flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                             const flowcal_options *opt, flowcal_weighting wt,
+                             flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
+                             flowcal_lmeds_out *out)
+{
+    /* Rounding floor for sigma in normalised units (data are O(1) there): exact data
+     * would otherwise put the threshold at zero and call every point an outlier. */
+    const flowcal_real sigma_floor = FLOWCAL_SQRT(FLOWCAL_EPS);
+    uint32_t state = opt->seed ? opt->seed : 0x9E3779B9u; /* xorshift needs x != 0 */
+    uint32_t m_min = flowcal_sample_count(opt->outlier_fraction, opt->confidence,
+                                          opt->max_samples);
+    uint32_t m = m_min, s;
+    flowcal_real best = FLOWCAL_REAL_MAX, k2 = opt->inlier_k * opt->inlier_k, thr2;
+    size_t i, half = n / 2u; /* the (floor(n/2)+1)-th smallest (Rousseeuw's h) */
+    int found = 0;
+
+    for (s = 0; s < m; s++) {
+        uint32_t idx[7];
+        flowcal_real rows[63];
+        flowcal_cw cand[3];
+        int k, nc;
+        flowcal_sample7(&state, n, idx);
+        for (k = 0; k < 7; k++) {
+            flowcal_real pm[2], pd[2];
+            flowcal_normalize_point(T, &flow[idx[k]], pm, pd);
+            flowcal_design_row(pm, pd, &rows[9 * k]);
+        }
+        nc = flowcal_seven_point(rows, cand);
+        for (k = 0; k < nc; k++) {
+            flowcal_real med;
+            distances(flow, n, T, &cand[k], wt, kappa2, scratch);
+            med = flowcal_select(scratch, n, half);
+            if (med < best) {
+                best = med;
+                out->cw = cand[k];
+                found = 1;
+                if (opt->adaptive) {
+                    /* Sample count for the outlier share this fit implies. */
+                    flowcal_real sg = flowcal_robust_sigma(med, n), eps;
+                    uint32_t ma;
+                    sg = sg > sigma_floor ? sg : sigma_floor;
+                    eps = FLOWCAL_R(1) - (flowcal_real)count_within(scratch, n,
+                                                                    k2 * sg * sg) /
+                                             (flowcal_real)n;
+                    ma = flowcal_sample_count(eps, opt->confidence, opt->max_samples);
+                    m = ma > m_min ? ma : m_min;
+                }
+            }
+        }
+    }
+    out->samples = s;
+    if (!found) {
+        return FLOWCAL_ERR_DEGENERATE_DATA; /* no sample fixed a pair */
+    }
+    out->median = best;
+    out->sigma = flowcal_robust_sigma(best, n);
+    if (out->sigma < sigma_floor) {
+        out->sigma = sigma_floor;
+    }
+    thr2 = k2 * out->sigma * out->sigma;
+    distances(flow, n, T, &out->cw, wt, kappa2, scratch);
+    for (i = 0; i < n; i++) {
+        mask[i] = (scratch[i] <= thr2) ? 1u : 0u;
+    }
+    return FLOWCAL_OK;
+}

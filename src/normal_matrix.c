@@ -1,0 +1,115 @@
+/*
+ * normal_matrix.c - the design row u_i of §7.2, the residual of eq. (12) with the
+ * gradient that turns it into a distance (§7.4), and the streamed 9x9 normal matrix
+ * U^T R U of §7.5. The n x 9 matrix U is never stored.
+ */
+#include "flowcal_internal.h"
+
+#define SQRT2 FLOWCAL_R(1.41421356237309504880)
+#define RSQRT2 FLOWCAL_R(0.70710678118654752440)
+
+void flowcal_design_row(const flowcal_real m[2], const flowcal_real md[2],
+                        flowcal_real u[9])
+{
+    /* m^T C m in the e-coordinates of flowcal_cw_to_vec(), and
+     * m^T hat(w) mdot = w . (mdot x m) with mdot x m = (md1, -md0, md0 m1 - md1 m0). */
+    u[0] = m[0] * m[0];
+    u[1] = SQRT2 * m[0] * m[1];
+    u[2] = SQRT2 * m[0];
+    u[3] = m[1] * m[1];
+    u[4] = SQRT2 * m[1];
+    u[5] = 1;
+    u[6] = RSQRT2 * md[1];
+    u[7] = -RSQRT2 * md[0];
+    u[8] = RSQRT2 * (md[0] * m[1] - md[1] * m[0]);
+}
+
+void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
+                      const flowcal_real m[2], const flowcal_real md[2],
+                      flowcal_real *r, flowcal_real *g2)
+{
+    const flowcal_real *c = cw->c, *w = cw->w;
+    /* Cm for m = (m0, m1, 1) */
+    flowcal_real cm0 = c[0] * m[0] + c[1] * m[1] + c[2];
+    flowcal_real cm1 = c[1] * m[0] + c[3] * m[1] + c[4];
+    flowcal_real cm2 = c[2] * m[0] + c[4] * m[1] + c[5];
+    /* W mdot = w x mdot, W m = w x m, for mdot = (md0, md1, 0) */
+    flowcal_real wd0 = -w[2] * md[1];
+    flowcal_real wd1 = w[2] * md[0];
+    flowcal_real wd2 = w[0] * md[1] - w[1] * md[0];
+    flowcal_real wm0 = w[1] - w[2] * m[1];
+    flowcal_real wm1 = w[2] * m[0] - w[0];
+    flowcal_real wm2 = w[0] * m[1] - w[1] * m[0];
+    flowcal_real g0 = FLOWCAL_R(2) * cm0 + wd0;
+    flowcal_real g1 = FLOWCAL_R(2) * cm1 + wd1;
+    /* r = m.Cm + m.(W mdot) */
+    *r = m[0] * (cm0 + wd0) + m[1] * (cm1 + wd1) + cm2 + wd2;
+    switch (wt) {
+    case FLOWCAL_W_SAMPSON:
+        /* Sampson: gradient over the noisy x, y (g) and u, v (W^T m = -W m). */
+        *g2 = g0 * g0 + g1 * g1 + kappa2 * (wm0 * wm0 + wm1 * wm1);
+        break;
+    case FLOWCAL_W_PAPER: {
+        /* delta of §7.4 as printed: all three components of 2Cm + W mdot and W m. */
+        flowcal_real g2c = FLOWCAL_R(2) * cm2 + wd2;
+        *g2 = g0 * g0 + g1 * g1 + g2c * g2c + wm0 * wm0 + wm1 * wm1 + wm2 * wm2;
+        break;
+    }
+    default:
+        *g2 = 1;
+        break;
+    }
+}
+
+flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
+                               flowcal_real kappa2, const flowcal_real m[2],
+                               const flowcal_real md[2])
+{
+    flowcal_real r, g2;
+    flowcal_residual(cw, wt, kappa2, m, md, &r, &g2);
+    if (!(g2 > 0)) {
+        return FLOWCAL_REAL_MAX;
+    }
+    return r * r / g2;
+}
+
+size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                             const flowcal_norm *T, const flowcal_cw *weight_cw,
+                             flowcal_weighting wt, flowcal_real kappa2,
+                             flowcal_real M[81])
+{
+    size_t i, used = 0;
+    int j, k;
+    for (j = 0; j < 81; j++) {
+        M[j] = 0;
+    }
+    for (i = 0; i < n; i++) {
+        flowcal_real m[2], md[2], u[9], wgt = 1;
+        if (use != NULL && use[i] == 0) {
+            continue;
+        }
+        flowcal_normalize_point(T, &flow[i], m, md);
+        if (weight_cw != NULL && wt != FLOWCAL_W_NONE) {
+            flowcal_real r, g2;
+            flowcal_residual(weight_cw, wt, kappa2, m, md, &r, &g2);
+            if (!(g2 > 0)) {
+                continue; /* the distance is undefined here: no weight to give */
+            }
+            wgt = FLOWCAL_R(1) / g2;
+        }
+        flowcal_design_row(m, md, u);
+        for (j = 0; j < 9; j++) {
+            flowcal_real wu = wgt * u[j];
+            for (k = j; k < 9; k++) {
+                M[j * 9 + k] += wu * u[k];
+            }
+        }
+        used++;
+    }
+    for (j = 0; j < 9; j++) {
+        for (k = 0; k < j; k++) {
+            M[j * 9 + k] = M[k * 9 + j];
+        }
+    }
+    return used;
+}

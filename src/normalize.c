@@ -1,0 +1,78 @@
+/*
+ * normalize.c - Hartley normalisation (NOTES.md): not in the paper, but without it the
+ * algebraic fit loses an order of magnitude of accuracy, and single precision loses
+ * even noise-free data.
+ */
+#include "flowcal_internal.h"
+
+#define SQRT2 FLOWCAL_R(1.41421356237309504880)
+
+static flowcal_real hyp(flowcal_real a, flowcal_real b)
+{
+    return FLOWCAL_SQRT(a * a + b * b);
+}
+
+flowcal_status flowcal_normalize_fit(const flowcal_flow *flow, size_t n,
+                                     flowcal_real *scratch, flowcal_norm *T)
+{
+    flowcal_real sx = 0, sy = 0, sd = 0, sv = 0, inv_n, med;
+    size_t i;
+    if (n == 0) {
+        return FLOWCAL_ERR_TOO_FEW_POINTS;
+    }
+    inv_n = FLOWCAL_R(1) / (flowcal_real)n;
+    for (i = 0; i < n; i++) {
+        sx += flow[i].x;
+        sy += flow[i].y;
+    }
+    T->mx = sx * inv_n;
+    T->my = sy * inv_n;
+    for (i = 0; i < n; i++) {
+        flowcal_real sp = hyp(flow[i].u, flow[i].v);
+        sd += hyp(flow[i].x - T->mx, flow[i].y - T->my);
+        sv += sp;
+        scratch[i] = sp;
+    }
+    if (!FLOWCAL_ISFINITE(sd) || !FLOWCAL_ISFINITE(sv)) {
+        return FLOWCAL_ERR_NONFINITE; /* finite inputs whose squares overflow */
+    }
+    if (!(sd > 0) || !(sv > 0)) {
+        return FLOWCAL_ERR_DEGENERATE_DATA; /* coincident points, or no flow at all */
+    }
+    T->s = SQRT2 / (sd * inv_n);
+    /* The median speed, so that a few wild outliers cannot shrink the inliers' flow
+     * to nothing; the mean when more than half the samples do not move. */
+    med = flowcal_select(scratch, n, n / 2u);
+    if (!(med > 0)) {
+        med = sv * inv_n;
+    }
+    T->tau = SQRT2 / (T->s * med);
+    if (!FLOWCAL_ISFINITE(T->s) || !FLOWCAL_ISFINITE(T->tau) || !(T->s > 0) ||
+        !(T->tau > 0)) {
+        return FLOWCAL_ERR_NONFINITE;
+    }
+    return FLOWCAL_OK;
+}
+
+void flowcal_normalize_point(const flowcal_norm *T, const flowcal_flow *in,
+                             flowcal_real m[2], flowcal_real md[2])
+{
+    const flowcal_real k = T->s * T->tau;
+    m[0] = T->s * (in->x - T->mx);
+    m[1] = T->s * (in->y - T->my);
+    md[0] = k * in->u;
+    md[1] = k * in->v;
+}
+
+void flowcal_normalize_matrix(const flowcal_norm *T, flowcal_real H[9])
+{
+    H[0] = T->s;
+    H[1] = 0;
+    H[2] = -T->s * T->mx;
+    H[3] = 0;
+    H[4] = T->s;
+    H[5] = -T->s * T->my;
+    H[6] = 0;
+    H[7] = 0;
+    H[8] = 1;
+}

@@ -1,0 +1,133 @@
+/*
+ * pair.c - the pair (C, W) of eq. (12): its 9-vector, normalisation, matrices and
+ * change of image coordinates.
+ */
+#include "flowcal_internal.h"
+
+#define SQRT2 FLOWCAL_R(1.41421356237309504880)
+
+void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9])
+{
+    e[0] = cw->c[0];
+    e[1] = SQRT2 * cw->c[1];
+    e[2] = SQRT2 * cw->c[2];
+    e[3] = cw->c[3];
+    e[4] = SQRT2 * cw->c[4];
+    e[5] = cw->c[5];
+    e[6] = SQRT2 * cw->w[0];
+    e[7] = SQRT2 * cw->w[1];
+    e[8] = SQRT2 * cw->w[2];
+}
+
+void flowcal_cw_from_vec(const flowcal_real e[9], flowcal_cw *cw)
+{
+    const flowcal_real h = FLOWCAL_R(0.70710678118654752440);
+    cw->c[0] = e[0];
+    cw->c[1] = h * e[1];
+    cw->c[2] = h * e[2];
+    cw->c[3] = e[3];
+    cw->c[4] = h * e[4];
+    cw->c[5] = e[5];
+    cw->w[0] = h * e[6];
+    cw->w[1] = h * e[7];
+    cw->w[2] = h * e[8];
+}
+
+int flowcal_cw_normalize(flowcal_cw *cw)
+{
+    flowcal_real e[9], big = 0, s2 = 0, k;
+    int i;
+    flowcal_cw_to_vec(cw, e);
+    for (i = 0; i < 9; i++) {
+        flowcal_real a = FLOWCAL_FABS(e[i]);
+        big = a > big ? a : big;
+    }
+    if (!(big > 0) || !FLOWCAL_ISFINITE(big)) {
+        return 0;
+    }
+    /* Scale by the largest entry first so that the sum of squares cannot overflow. */
+    for (i = 0; i < 9; i++) {
+        e[i] /= big;
+        s2 += e[i] * e[i];
+    }
+    k = FLOWCAL_R(1) / FLOWCAL_SQRT(s2);
+    for (i = 0; i < 9; i++) {
+        e[i] *= k;
+    }
+    flowcal_cw_from_vec(e, cw);
+    return 1;
+}
+
+void flowcal_cw_to_mat(const flowcal_cw *cw, flowcal_real C[9], flowcal_real W[9])
+{
+    C[0] = cw->c[0];
+    C[1] = C[3] = cw->c[1];
+    C[2] = C[6] = cw->c[2];
+    C[4] = cw->c[3];
+    C[5] = C[7] = cw->c[4];
+    C[8] = cw->c[5];
+    W[0] = W[4] = W[8] = 0;
+    W[1] = -cw->w[2];
+    W[3] = cw->w[2];
+    W[2] = cw->w[1];
+    W[6] = -cw->w[1];
+    W[5] = -cw->w[0];
+    W[7] = cw->w[0];
+}
+
+void flowcal_cw_from_mat(const flowcal_real C[9], const flowcal_real W[9],
+                         flowcal_cw *cw)
+{
+    const flowcal_real h = FLOWCAL_R(0.5);
+    /* Symmetric and antisymmetric parts, so a slightly asymmetric input is read as
+     * the nearest valid pair. */
+    cw->c[0] = C[0];
+    cw->c[1] = h * (C[1] + C[3]);
+    cw->c[2] = h * (C[2] + C[6]);
+    cw->c[3] = C[4];
+    cw->c[4] = h * (C[5] + C[7]);
+    cw->c[5] = C[8];
+    cw->w[0] = h * (W[7] - W[5]);
+    cw->w[1] = h * (W[2] - W[6]);
+    cw->w[2] = h * (W[3] - W[1]);
+}
+
+/* out = H^T A H for 3x3 row-major matrices. */
+static void congruence(const flowcal_real A[9], const flowcal_real H[9],
+                       flowcal_real out[9])
+{
+    flowcal_real AH[9];
+    int i, j, k;
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            flowcal_real s = 0;
+            for (k = 0; k < 3; k++) {
+                s += A[3 * i + k] * H[3 * k + j];
+            }
+            AH[3 * i + j] = s;
+        }
+    }
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            flowcal_real s = 0;
+            for (k = 0; k < 3; k++) {
+                s += H[3 * k + i] * AH[3 * k + j];
+            }
+            out[3 * i + j] = s;
+        }
+    }
+}
+
+void flowcal_cw_transform(const flowcal_cw *cw, const flowcal_real H[9],
+                          flowcal_real wscale, flowcal_cw *out)
+{
+    flowcal_real C[9], W[9], C2[9], W2[9];
+    int i;
+    flowcal_cw_to_mat(cw, C, W);
+    congruence(C, H, C2);
+    congruence(W, H, W2);
+    for (i = 0; i < 9; i++) {
+        W2[i] *= wscale;
+    }
+    flowcal_cw_from_mat(C2, W2, out);
+}

@@ -1,0 +1,102 @@
+/*
+ * reconstruct.c - scene structure from the key parameters and the flow (§6): eq. (18)
+ * is three linear equations in the depth x3 and its rate, solved per sample in least
+ * squares; the sign of v is the one that puts the scene in front of the camera.
+ */
+#include "flowcal_internal.h"
+
+/* Depth x3 of one sample, in the paper's frame, for v = vp (unit), or 0 if the sample
+ * lies on the line of translation (a parallel to p: eq. (18) has no unique solution). */
+static flowcal_real depth_of(const flowcal_flow *s, flowcal_real cx, flowcal_real cy,
+                             const flowcal_real om[3], const flowcal_real vp[3],
+                             flowcal_real f, flowcal_real fdot, flowcal_real tol)
+{
+    /* p = A m and pdot = A mdot + Adot m with A of eq. (14). Dividing eq. (18) by f:
+     *   x3 a - x3dot p + f v = 0,  a = (fdot/f) p - (pdot + omega x p). */
+    flowcal_real p[3], pd[3], a[3], aa, ab, bb, av, bv, det, r = fdot / f;
+    int i;
+    p[0] = s->x - cx;
+    p[1] = s->y - cy;
+    p[2] = -f;
+    pd[0] = s->u;
+    pd[1] = s->v;
+    pd[2] = -fdot;
+    a[0] = r * p[0] - (pd[0] + om[1] * p[2] - om[2] * p[1]);
+    a[1] = r * p[1] - (pd[1] + om[2] * p[0] - om[0] * p[2]);
+    a[2] = r * p[2] - (pd[2] + om[0] * p[1] - om[1] * p[0]);
+    aa = ab = bb = av = bv = 0;
+    for (i = 0; i < 3; i++) {
+        aa += a[i] * a[i];
+        ab += a[i] * p[i];
+        bb += p[i] * p[i];
+        av += a[i] * vp[i];
+        bv += p[i] * vp[i];
+    }
+    /* Normal equations of [a, -p] z = -f v, solved by Cramer's rule. */
+    det = aa * bb - ab * ab;
+    if (!(det > tol * tol * aa * bb)) {
+        return 0;
+    }
+    return f * (ab * bv - av * bb) / det;
+}
+
+flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,
+                                   flowcal_real cx, flowcal_real cy,
+                                   const uint8_t *use, flowcal_calibration *calib,
+                                   flowcal_real *depth, flowcal_real *points)
+{
+    const flowcal_real tol = flowcal_default_tol();
+    flowcal_real om[3], vp[3], sign = 1, f, fdot;
+    size_t i, pos = 0, neg = 0;
+    if (flow == NULL || calib == NULL) {
+        return FLOWCAL_ERR_BAD_ARG;
+    }
+    f = calib->f;
+    fdot = calib->fdot;
+    if (!FLOWCAL_ISFINITE(f) || !FLOWCAL_ISFINITE(fdot) || !FLOWCAL_ISFINITE(cx) ||
+        !FLOWCAL_ISFINITE(cy)) {
+        return FLOWCAL_ERR_NONFINITE;
+    }
+    if (!(f > 0)) {
+        return FLOWCAL_ERR_BAD_ARG;
+    }
+    /* OpenCV frame -> paper frame, diag(-1, -1, 1). */
+    om[0] = -calib->omega[0];
+    om[1] = -calib->omega[1];
+    om[2] = calib->omega[2];
+    vp[0] = -calib->v_dir[0];
+    vp[1] = -calib->v_dir[1];
+    vp[2] = calib->v_dir[2];
+    for (i = 0; i < n; i++) {
+        flowcal_real z;
+        if (use != NULL && use[i] == 0) {
+            continue;
+        }
+        z = depth_of(&flow[i], cx, cy, om, vp, f, fdot, tol);
+        pos += (z > 0) ? 1u : 0u;
+        neg += (z < 0) ? 1u : 0u;
+    }
+    if (pos + neg == 0) {
+        return FLOWCAL_ERR_NO_DEPTH;
+    }
+    if (neg > pos) {
+        /* Depths are linear in v: -v puts the majority in front (§6). */
+        sign = -1;
+        calib->v_dir[0] = -calib->v_dir[0];
+        calib->v_dir[1] = -calib->v_dir[1];
+        calib->v_dir[2] = -calib->v_dir[2];
+    }
+    for (i = 0; i < n && (depth != NULL || points != NULL); i++) {
+        flowcal_real z = sign * depth_of(&flow[i], cx, cy, om, vp, f, fdot, tol);
+        if (depth != NULL) {
+            depth[i] = z;
+        }
+        if (points != NULL) {
+            /* x = -x3 p / f (eq. 7) in the paper's frame, mapped to OpenCV's. */
+            points[3 * i] = z * (flow[i].x - cx) / f;
+            points[3 * i + 1] = z * (flow[i].y - cy) / f;
+            points[3 * i + 2] = z;
+        }
+    }
+    return FLOWCAL_OK;
+}

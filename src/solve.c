@@ -1,0 +1,282 @@
+/*
+ * solve.c - the pipeline: checks, workspace, and the stages in order.
+ *   normalise -> LMedS -> fit (J1 / IRLS) on the inliers [-> reclassify, refit]
+ *   -> de-normalise -> calibrate (§5) -> sign of v from the depths (§6).
+ */
+#include "flowcal_internal.h"
+
+const char *flowcal_status_str(flowcal_status status)
+{
+    switch (status) {
+    case FLOWCAL_OK: return "ok";
+    case FLOWCAL_ERR_BAD_ARG: return "bad_arg";
+    case FLOWCAL_ERR_WORKSPACE: return "workspace_too_small";
+    case FLOWCAL_ERR_TOO_FEW_POINTS: return "too_few_points";
+    case FLOWCAL_ERR_NONFINITE: return "nonfinite";
+    case FLOWCAL_ERR_DEGENERATE_DATA: return "degenerate_data";
+    case FLOWCAL_ERR_NO_TRANSLATION: return "no_translation";
+    case FLOWCAL_ERR_NO_FORWARD_MOTION: return "no_forward_motion";
+    case FLOWCAL_ERR_NO_LATERAL_MOTION: return "no_lateral_motion";
+    case FLOWCAL_ERR_DEGENERATE_ROTATION: return "degenerate_rotation";
+    case FLOWCAL_ERR_NO_REAL_FOCAL: return "no_real_focal";
+    case FLOWCAL_ERR_NO_CONVERGENCE: return "no_convergence";
+    case FLOWCAL_ERR_TOO_FEW_INLIERS: return "too_few_inliers";
+    case FLOWCAL_ERR_NO_DEPTH: return "no_depth";
+    default: return "unknown";
+    }
+}
+
+void flowcal_options_init(flowcal_options *opt)
+{
+    if (opt == NULL) {
+        return;
+    }
+    opt->cx = 0;
+    opt->cy = 0;
+    opt->estimator = FLOWCAL_EST_IRLS;
+    opt->noise_ratio = 1;
+    opt->max_iterations = 30u;
+#if defined(FLOWCAL_REAL_FLOAT)
+    opt->tolerance = FLOWCAL_R(1e-6);
+#else
+    opt->tolerance = FLOWCAL_R(1e-12);
+#endif
+    opt->degeneracy_tol = flowcal_default_tol();
+    opt->robust = 1;
+    opt->seed = 1u;
+    opt->outlier_fraction = FLOWCAL_R(0.2);
+    opt->confidence = FLOWCAL_R(0.95);
+    opt->adaptive = 1;
+    opt->max_samples = 500u;
+    opt->inlier_k = FLOWCAL_R(2.5);
+    opt->reclassify = 1;
+}
+
+size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
+{
+    (void)opt; /* every option needs the same: n distances and an n-byte mask */
+    if (n > (SIZE_MAX - FLOWCAL_WORKSPACE_FIXED) / (sizeof(flowcal_real) + 1u)) {
+        return 0;
+    }
+    return FLOWCAL_WORKSPACE_SIZE(n);
+}
+
+static flowcal_status check_options(const flowcal_options *o)
+{
+    if (!FLOWCAL_ISFINITE(o->cx) || !FLOWCAL_ISFINITE(o->cy) ||
+        !FLOWCAL_ISFINITE(o->noise_ratio) || !FLOWCAL_ISFINITE(o->tolerance) ||
+        !FLOWCAL_ISFINITE(o->degeneracy_tol) || !FLOWCAL_ISFINITE(o->outlier_fraction) ||
+        !FLOWCAL_ISFINITE(o->confidence) || !FLOWCAL_ISFINITE(o->inlier_k)) {
+        return FLOWCAL_ERR_NONFINITE;
+    }
+    if ((unsigned)o->estimator > (unsigned)FLOWCAL_EST_IRLS_PAPER ||
+        !(o->noise_ratio > 0) || o->max_iterations < 1u || o->max_iterations > 1000u ||
+        !(o->tolerance > 0) || !(o->degeneracy_tol > 0 && o->degeneracy_tol < 1) ||
+        (o->robust != 0 && o->robust != 1) || !(o->outlier_fraction >= 0) ||
+        !(o->outlier_fraction <= FLOWCAL_R(0.9)) || !(o->confidence >= FLOWCAL_R(0.5)) ||
+        !(o->confidence <= FLOWCAL_R(0.9999)) || o->max_samples < 1u ||
+        o->max_samples > 100000u || !(o->inlier_k > 0) || (o->adaptive != 0 &&
+        o->adaptive != 1) || (o->reclassify != 0 && o->reclassify != 1)) {
+        return FLOWCAL_ERR_BAD_ARG;
+    }
+    return FLOWCAL_OK;
+}
+
+static size_t count_marked(const uint8_t *mask, size_t n)
+{
+    size_t i, c = 0;
+    for (i = 0; i < n; i++) {
+        c += mask[i] ? 1u : 0u;
+    }
+    return c;
+}
+
+/* Reclassify every sample by its distance to cw, with sigma from the current
+ * inliers (a tighter estimate than the LMedS median over all samples), then refit.
+ * At most two rounds; stops early when the mask no longer changes. */
+static flowcal_status reclassify(const flowcal_flow *flow, size_t n,
+                                 const flowcal_norm *T, const flowcal_options *opt,
+                                 flowcal_weighting wt, flowcal_real kappa2,
+                                 flowcal_real *d, uint8_t *mask, flowcal_cw *cw,
+                                 flowcal_real *sigma, uint32_t *iterations)
+{
+    const flowcal_real sigma_floor = FLOWCAL_SQRT(FLOWCAL_EPS);
+    int round;
+    for (round = 0; round < 2; round++) {
+        size_t i, ni = 0, changed = 0, kept;
+        flowcal_real thr2, sg;
+        flowcal_cw next;
+        flowcal_status st;
+        for (i = 0; i < n; i++) {
+            flowcal_real m[2], md[2];
+            if (mask[i]) {
+                flowcal_normalize_point(T, &flow[i], m, md);
+                d[ni++] = flowcal_distance2(cw, wt, kappa2, m, md);
+            }
+        }
+        sg = flowcal_robust_sigma(flowcal_select(d, ni, ni / 2u), ni);
+        sg = sg > sigma_floor ? sg : sigma_floor;
+        thr2 = opt->inlier_k * opt->inlier_k * sg * sg;
+        for (i = 0; i < n; i++) {
+            flowcal_real m[2], md[2];
+            flowcal_normalize_point(T, &flow[i], m, md);
+            d[i] = flowcal_distance2(cw, wt, kappa2, m, md);
+        }
+        kept = 0;
+        for (i = 0; i < n; i++) {
+            kept += (d[i] <= thr2) ? 1u : 0u;
+        }
+        if (kept < FLOWCAL_MIN_POINTS) {
+            break; /* keep the mask we have rather than starve the fit */
+        }
+        for (i = 0; i < n; i++) {
+            uint8_t in = (d[i] <= thr2) ? 1u : 0u;
+            changed += (in != mask[i]) ? 1u : 0u;
+            mask[i] = in;
+        }
+        *sigma = sg;
+        if (changed == 0) {
+            break;
+        }
+        st = flowcal_fit(flow, n, mask, T, opt, wt, kappa2, &next, iterations);
+        if (st != FLOWCAL_OK) {
+            return st;
+        }
+        *cw = next;
+    }
+    return FLOWCAL_OK;
+}
+
+flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
+                             const flowcal_options *opt_in, void *work, size_t work_size,
+                             flowcal_result *result, uint8_t *inliers,
+                             flowcal_real *depth, flowcal_real *points)
+{
+    flowcal_options opt;
+    flowcal_norm T;
+    flowcal_cw cw, pix, cal;
+    flowcal_key key;
+    flowcal_calibration calib;
+    flowcal_real *scratch, H[9], sigma = 0, kappa2;
+    flowcal_weighting wt;
+    flowcal_status st;
+    uint8_t *mask;
+    uintptr_t base;
+    size_t need, i, pad, n_in;
+    uint32_t samples = 0, iterations = 0;
+
+    if (result == NULL) {
+        return FLOWCAL_ERR_BAD_ARG;
+    }
+    result->status = FLOWCAL_ERR_BAD_ARG;
+    result->n = n;
+    result->n_inliers = 0;
+    result->samples = 0;
+    result->iterations = 0;
+    result->sigma = 0;
+    if (flow == NULL) {
+        return FLOWCAL_ERR_BAD_ARG;
+    }
+    if (opt_in != NULL) {
+        opt = *opt_in;
+    } else {
+        flowcal_options_init(&opt);
+    }
+    st = check_options(&opt);
+    if (st == FLOWCAL_OK && n < FLOWCAL_MIN_POINTS) {
+        st = FLOWCAL_ERR_TOO_FEW_POINTS;
+    }
+    if (st == FLOWCAL_OK && n > 0xFFFFFFFFu) {
+        st = FLOWCAL_ERR_BAD_ARG; /* sample indices are 32-bit */
+    }
+    need = flowcal_workspace_size(n, &opt);
+    if (st == FLOWCAL_OK && (work == NULL || need == 0 || work_size < need)) {
+        st = FLOWCAL_ERR_WORKSPACE;
+    }
+    for (i = 0; st == FLOWCAL_OK && i < n; i++) {
+        if (!FLOWCAL_ISFINITE(flow[i].x) || !FLOWCAL_ISFINITE(flow[i].y) ||
+            !FLOWCAL_ISFINITE(flow[i].u) || !FLOWCAL_ISFINITE(flow[i].v)) {
+            st = FLOWCAL_ERR_NONFINITE;
+        }
+    }
+    if (st != FLOWCAL_OK) {
+        result->status = st;
+        return st;
+    }
+
+    /* Carve the workspace: n aligned reals, then the n-byte mask. The size already
+     * holds the padding (FLOWCAL_WORKSPACE_FIXED >= alignment). */
+    base = (uintptr_t)work;
+    pad = (size_t)((sizeof(flowcal_real) - base % sizeof(flowcal_real)) %
+                   sizeof(flowcal_real));
+    scratch = (flowcal_real *)(void *)((unsigned char *)work + pad);
+    mask = (uint8_t *)(void *)(scratch + n);
+
+    st = flowcal_normalize_fit(flow, n, scratch, &T);
+    /* In normalised units the velocity noise scales by tau relative to the position
+     * noise (mdot' = s tau mdot, m' = s m). */
+    kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
+    wt = (opt.estimator == FLOWCAL_EST_IRLS_PAPER) ? FLOWCAL_W_PAPER : FLOWCAL_W_SAMPSON;
+    if (st == FLOWCAL_OK) {
+        if (opt.robust) {
+            flowcal_lmeds_out lm;
+            st = flowcal_lmeds(flow, n, &T, &opt, wt, kappa2, scratch, mask, &lm);
+            samples = lm.samples;
+            sigma = lm.sigma;
+        } else {
+            for (i = 0; i < n; i++) {
+                mask[i] = 1u;
+            }
+        }
+    }
+    if (st == FLOWCAL_OK && count_marked(mask, n) < FLOWCAL_MIN_POINTS) {
+        st = FLOWCAL_ERR_TOO_FEW_INLIERS;
+    }
+    if (st == FLOWCAL_OK) {
+        st = flowcal_fit(flow, n, mask, &T, &opt, wt, kappa2, &cw, &iterations);
+    }
+    if (st == FLOWCAL_OK && opt.robust && opt.reclassify) {
+        st = reclassify(flow, n, &T, &opt, wt, kappa2, scratch, mask, &cw, &sigma,
+                        &iterations);
+    }
+    if (st == FLOWCAL_OK) {
+        /* Calibrate with the principal point at the origin but keep the normalised
+         * scale s and time unit tau, where every quantity is O(1): m'' = s (m - c). */
+        flowcal_real Hc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+        Hc[2] = T.s * (opt.cx - T.mx);
+        Hc[5] = T.s * (opt.cy - T.my);
+        flowcal_cw_transform(&cw, Hc, FLOWCAL_R(1), &cal);
+        st = flowcal_calibrate_reduced(&cal, opt.degeneracy_tol, &key);
+    }
+    if (st == FLOWCAL_OK) {
+        /* f'' = s f, fdot'' = s tau fdot, omega'' = tau omega (time unit tau). */
+        key.f /= T.s;
+        key.fdot /= T.s * T.tau;
+        key.omega[0] /= T.tau;
+        key.omega[1] /= T.tau;
+        key.omega[2] /= T.tau;
+        flowcal_key_to_calibration(&key, &calib);
+        st = flowcal_reconstruct(flow, n, opt.cx, opt.cy, mask, &calib, depth, points);
+    }
+    result->samples = samples;
+    result->iterations = iterations;
+    result->status = st;
+    if (st != FLOWCAL_OK) {
+        return st;
+    }
+    n_in = count_marked(mask, n);
+    /* pi(C, W) in pixel coordinates: m' = H m and mdot' = tau H mdot. */
+    flowcal_normalize_matrix(&T, H);
+    flowcal_cw_transform(&cw, H, T.tau, &pix);
+    (void)flowcal_cw_normalize(&pix);
+    flowcal_cw_to_mat(&pix, result->C, result->W);
+    result->calib = calib;
+    result->n_inliers = n_in;
+    result->sigma = sigma / T.s;
+    if (inliers != NULL) {
+        for (i = 0; i < n; i++) {
+            inliers[i] = mask[i];
+        }
+    }
+    return FLOWCAL_OK;
+}

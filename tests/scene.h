@@ -1,0 +1,47 @@
+/*
+ * scene.h - seeded synthetic scenes with known f, fdot, omega, v and depths, the
+ * ground truth of the tests. Computed in double whatever flowcal_real is, so the float
+ * build is judged against exact flow.
+ */
+#ifndef FLOWCAL_TEST_SCENE_H
+#define FLOWCAL_TEST_SCENE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "flowcal.h"
+
+typedef struct scene {
+    /* truth, OpenCV frame (x right, y down, z forward) */
+    double f, fdot, cx, cy;
+    double omega[3]; /* rad per frame */
+    double v[3];     /* camera translation per frame (any scale) */
+    double width, height;    /* image, pixels */
+    double zmin, zmax;       /* depth range */
+    double noise_pos;        /* px, Gaussian sd on x, y */
+    double noise_vel;        /* px/frame, Gaussian sd on u, v */
+    double outlier_frac;     /* share of samples replaced by random flow */
+    double outlier_speed;    /* px/frame, scale of outlier flow */
+    uint64_t seed;
+} scene;
+
+/* Fills s with a random well-conditioned scene: f in [fmin, fmax], principal point
+ * off-centre, fdot = +-1% of f per frame, rotation and translation with a lateral
+ * component, scaled so the median flow is about `flow_px` pixels per frame. */
+void scene_random(scene *s, uint64_t seed, double fmin, double fmax, double flow_px);
+
+/* n samples of s into flow; the true depth Z (with |v| = 1) into depth (may be NULL),
+ * and 1 for an outlier into outlier (may be NULL). Deterministic in s->seed. */
+void scene_flow(const scene *s, size_t n, flowcal_flow *flow, double *depth,
+                uint8_t *outlier);
+
+/* Test PRNG (splitmix64): uniform in [0, 1) and standard normal. */
+double scene_uniform(uint64_t *state);
+double scene_normal(uint64_t *state);
+
+/* Relative errors used across the tests. */
+double rel_err(double est, double truth);
+double vec_err(const flowcal_real *est, const double *truth); /* |e - t| / |t| */
+double dir_err(const flowcal_real *est, const double *truth); /* |e/|e| - t/|t|| */
+
+#endif
