@@ -17,44 +17,40 @@ flowcal_real flowcal_default_tol(void)
 #endif
 }
 
-flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
-                                         flowcal_key *key)
+/*
+ * eqs. (16), (17) and (15) on a normalised pair. With check = 0 only exact zeros are
+ * guarded (a first pass that just wants f); with check = 1 every condition of §5 is
+ * tested, relative to tol.
+ */
+static flowcal_status formulas(const flowcal_cw *p, flowcal_real tol, int check,
+                               flowcal_key *key)
 {
-    flowcal_cw p = *cw;
-    const flowcal_real *c = p.c, *w = p.w;
-    flowcal_real w12, ww, d1, d2, d3, del1, del2, del3, del4, del5, g, gs, vn;
-    flowcal_real c11, c12, c22, dn;
-
-    if (!flowcal_cw_normalize(&p)) {
-        return FLOWCAL_ERR_NO_TRANSLATION;
-    }
+    const flowcal_real *c = p->c, *w = p->w;
+    flowcal_real w12, ww, d1, d2, d3, del1, del2, del3, del4, del5, g, gs, dn, vn;
+    flowcal_real c11 = c[0], c12 = c[1], c22 = c[3];
     w12 = w[0] * w[0] + w[1] * w[1];
     ww = w12 + w[2] * w[2];
-    /* W = A^T hat(v) A (eq. 11): after normalisation ||W||^2 = 2|w|^2 is 1 for a pure
-     * W and 0 for v = 0. */
-    if (!(FLOWCAL_R(2) * ww > tol * tol)) {
+    /* ||W||^2 = 2|w|^2 is 1 for a pure W and 0 for v = 0 (W = A^T hat(v) A, eq. 11). */
+    if (!(FLOWCAL_R(2) * ww > (check ? tol * tol : FLOWCAL_R(0)))) {
         return FLOWCAL_ERR_NO_TRANSLATION;
     }
-    if (!(w12 > tol * tol * ww)) {
+    if (!(w12 > (check ? tol * tol * ww : FLOWCAL_R(0)))) {
         return FLOWCAL_ERR_NO_LATERAL_MOTION; /* (w1, w2) ~ (v1, v2) = 0 */
     }
-    if (!(w[2] * w[2] > tol * tol * ww)) {
+    if (!(w[2] * w[2] > (check ? tol * tol * ww : FLOWCAL_R(0)))) {
         return FLOWCAL_ERR_NO_FORWARD_MOTION; /* w3 = v3 = 0 */
     }
-    c11 = c[0];
-    c12 = c[1];
-    c22 = c[3];
     /* eq. (16) */
     del1 = (FLOWCAL_R(2) * c12 * w[1] - (c22 - c11) * w[0]) / w12;
     del2 = (FLOWCAL_R(2) * c12 * w[0] + (c22 - c11) * w[1]) / w12;
     del3 = (c11 * w[0] * w[0] + FLOWCAL_R(2) * c12 * w[0] * w[1] + c22 * w[1] * w[1]) /
            (w[2] * w12);
-    /* Gamma of eq. (17) is |w|^2 (w1 d1 + w2 d2), and w1 d1 + w2 d2 is proportional to
-     * v1 omega1 + v2 omega2: test it as a cosine between (w1, w2) and (d1, d2), which is
+    /* Gamma of eq. (17) is |w|^2 (w1 d1 + w2 d2), and w1 d1 + w2 d2 = v1 omega1 +
+     * v2 omega2 up to scale: tested as a cosine between (w1, w2) and (d1, d2), which is
      * scale-free and also catches omega1 = omega2 = 0. */
     gs = w[0] * del1 + w[1] * del2;
     dn = FLOWCAL_SQRT(w12 * (del1 * del1 + del2 * del2));
-    if (!(FLOWCAL_FABS(gs) > tol * dn) || !(dn > 0)) {
+    if (!(dn > 0) || !(FLOWCAL_FABS(gs) > (check ? tol * dn : FLOWCAL_R(0)))) {
         return FLOWCAL_ERR_DEGENERATE_ROTATION;
     }
     g = ww * gs;
@@ -87,6 +83,43 @@ flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
     key->v[1] /= vn;
     key->v[2] /= vn;
     return FLOWCAL_OK;
+}
+
+flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
+                                         flowcal_key *key)
+{
+    flowcal_cw p = *cw, q;
+    flowcal_key first;
+    flowcal_status st;
+    flowcal_real k;
+    if (!flowcal_cw_normalize(&p)) {
+        return FLOWCAL_ERR_NO_TRANSLATION;
+    }
+    /* The tests of §5 compare the parts of w = (-f v1, -f v2, v3) (eq. 11), whose sizes
+     * depend on the unit of image length through f. So: a first pass for f, then the
+     * tested pass in image units of f (m'' = m / f, where f'' = 1 and w ~ v), where
+     * the tests are about the motion and not about pixels. */
+    st = formulas(&p, tol, 0, &first);
+    if (st != FLOWCAL_OK) {
+        return formulas(&p, tol, 1, key); /* name the failed condition */
+    }
+    k = first.f;
+    {
+        flowcal_real H[9] = {0, 0, 0, 0, 0, 0, 0, 0, 1};
+        H[0] = k;
+        H[4] = k;
+        flowcal_cw_transform(&p, H, FLOWCAL_R(1), &q);
+    }
+    if (!flowcal_cw_normalize(&q)) {
+        return FLOWCAL_ERR_NO_TRANSLATION;
+    }
+    st = formulas(&q, tol, 1, key);
+    if (st == FLOWCAL_OK) {
+        /* back to the caller's image units; omega and v do not depend on them */
+        key->f *= k;
+        key->fdot *= k;
+    }
+    return st;
 }
 
 void flowcal_key_to_calibration(const flowcal_key *key, flowcal_calibration *calib)

@@ -56,9 +56,16 @@ static int monic(flowcal_real B, flowcal_real C, flowcal_real D, flowcal_real r[
     flowcal_real hq = FLOWCAL_R(0.5) * q, tp = p * third;
     flowcal_real q2 = hq * hq, p3 = tp * tp * tp;
     flowcal_real disc = q2 + p3;
-    flowcal_real scale = q2 + FLOWCAL_FABS(p3);
+    /* What rounding in p and q alone can make of disc: a double or triple root leaves
+     * disc at zero to within this, of either sign. */
+    flowcal_real ash = FLOWCAL_FABS(sh);
+    flowcal_real q_err = FLOWCAL_R(4) * FLOWCAL_EPS *
+        (FLOWCAL_R(2) * ash * ash * ash + FLOWCAL_FABS(C) * ash + FLOWCAL_FABS(D));
+    flowcal_real p_err = FLOWCAL_R(4) * FLOWCAL_EPS * (FLOWCAL_FABS(C) + FLOWCAL_FABS(B) * ash);
+    flowcal_real disc_err = FLOWCAL_R(32) * FLOWCAL_EPS * (q2 + FLOWCAL_FABS(p3)) +
+                            FLOWCAL_FABS(hq) * q_err + tp * tp * p_err + q_err * q_err;
 
-    if (FLOWCAL_FABS(disc) <= FLOWCAL_R(32) * FLOWCAL_EPS * scale) {
+    if (FLOWCAL_FABS(disc) <= disc_err) {
         /* A double (or triple) root: disc = 0 to rounding. */
         flowcal_real u = FLOWCAL_CBRT(-hq);
         r[0] = FLOWCAL_R(2) * u - sh;
@@ -115,8 +122,8 @@ static flowcal_real polish(flowcal_real a, flowcal_real b, flowcal_real c,
 int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_real d,
                         flowcal_real roots[3])
 {
-    flowcal_real scale = amax(amax(a, b), amax(c, d)), r[3];
-    int n, i, j;
+    flowcal_real scale = amax(amax(a, b), amax(c, d)), r[3], sigma = 1;
+    int n = 0, i, j;
     if (!(scale > 0) || !FLOWCAL_ISFINITE(scale)) {
         return 0;
     }
@@ -124,19 +131,38 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
     b /= scale;
     c /= scale;
     d /= scale;
-    if (FLOWCAL_FABS(a) <= FLOWCAL_SQRT(FLOWCAL_EPS) * amax(amax(b, c), d)) {
-        /* Tiny leading term: two roots near those of the quadratic, and (a != 0) a
-         * far one from the sum of the roots, -b/a (Vieta); the quadratic's roots sum
-         * to -c/b whether real or not. */
-        n = quadratic(b, c, d, r);
-        if (a != 0 && b != 0) {
-            r[n++] = -b / a + c / b;
-        }
+    if (d == 0) {
+        r[n++] = 0; /* x (a x^2 + b x + c) */
+        n += quadratic(a, b, c, &r[1]);
+    } else if (FLOWCAL_FABS(a) <= FLOWCAL_EPS * FLOWCAL_EPS * FLOWCAL_EPS) {
+        n = quadratic(b, c, d, r); /* a is zero to any precision we have */
     } else {
-        n = monic(b / a, c / a, d / a, r);
+        /* x = sigma y with sigma^3 = |d / a|, the geometric mean of the roots' sizes:
+         * then |a'| = |d'| and only a real spread of the roots can make a' small. */
+        sigma = FLOWCAL_CBRT(FLOWCAL_FABS(d) / FLOWCAL_FABS(a));
+        a = (a < 0 ? -FLOWCAL_FABS(d) : FLOWCAL_FABS(d));
+        b *= sigma * sigma;
+        c *= sigma;
+        scale = amax(amax(a, b), amax(c, d));
+        a /= scale;
+        b /= scale;
+        c /= scale;
+        d /= scale;
+        if (FLOWCAL_FABS(a) <= FLOWCAL_CBRT(FLOWCAL_EPS) * amax(amax(b, c), d)) {
+            /* Roots of very different sizes (ratio beyond about eps^-1/2, where the
+             * discriminant of the monic form drowns in rounding): two near those of the
+             * quadratic, and the far one from the sum of the roots, -b/a (Vieta); the
+             * quadratic's roots sum to -c/b whether they are real or not. */
+            n = quadratic(b, c, d, r);
+            if (b != 0) {
+                r[n++] = -b / a + c / b;
+            }
+        } else {
+            n = monic(b / a, c / a, d / a, r);
+        }
     }
     for (i = 0; i < n; i++) {
-        r[i] = polish(a, b, c, d, r[i]);
+        r[i] = polish(a, b, c, d, r[i]) * sigma;
     }
     for (i = 1; i < n; i++) { /* ascending */
         flowcal_real key = r[i];

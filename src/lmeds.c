@@ -149,7 +149,10 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
                                           opt->max_samples);
     uint32_t m = m_min, s;
     flowcal_real best = FLOWCAL_REAL_MAX, k2 = opt->inlier_k * opt->inlier_k, thr2;
-    size_t i, half = n / 2u; /* the (floor(n/2)+1)-th smallest (Rousseeuw's h) */
+    /* The h-th smallest squared distance, h = floor(n/2) + floor((p+1)/2) with p = 7
+     * unknowns (Rousseeuw and Leroy 1987): the plain median would, for n < 14, fall
+     * among the sample's own seven zero distances and tell no candidate apart. */
+    size_t i, half = n / 2u + 3u;
     int found = 0;
 
     for (s = 0; s < m; s++) {

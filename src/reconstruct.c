@@ -5,6 +5,13 @@
  */
 #include "flowcal_internal.h"
 
+static void cross(const flowcal_real a[3], const flowcal_real b[3], flowcal_real out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
 /* Depth x3 of one sample, in the paper's frame, for v = vp (unit), or 0 if the sample
  * lies on the line of translation (a parallel to p: eq. (18) has no unique solution). */
 static flowcal_real depth_of(const flowcal_flow *s, flowcal_real cx, flowcal_real cy,
@@ -12,32 +19,28 @@ static flowcal_real depth_of(const flowcal_flow *s, flowcal_real cx, flowcal_rea
                              flowcal_real f, flowcal_real fdot, flowcal_real tol)
 {
     /* p = A m and pdot = A mdot + Adot m with A of eq. (14). Dividing eq. (18) by f:
-     *   x3 a - x3dot p + f v = 0,  a = (fdot/f) p - (pdot + omega x p). */
-    flowcal_real p[3], pd[3], a[3], aa, ab, bb, av, bv, det, r = fdot / f;
-    int i;
+     *   x3 a - x3dot p + f v = 0,  a = (fdot/f) p - (pdot + omega x p).
+     * Its least-squares solution, by Lagrange's identity on the normal equations, is
+     *   x3 = -f (v x p) . (a x p) / |a x p|^2,
+     * and a x p = -(pdot + omega x p) x p: the large zoom term along p drops out
+     * exactly, as does the cancellation of |a|^2 |p|^2 - (a . p)^2. */
+    flowcal_real p[3], g[3], c[3], vxp[3], cc, gg, pp;
     p[0] = s->x - cx;
     p[1] = s->y - cy;
     p[2] = -f;
-    pd[0] = s->u;
-    pd[1] = s->v;
-    pd[2] = -fdot;
-    a[0] = r * p[0] - (pd[0] + om[1] * p[2] - om[2] * p[1]);
-    a[1] = r * p[1] - (pd[1] + om[2] * p[0] - om[0] * p[2]);
-    a[2] = r * p[2] - (pd[2] + om[0] * p[1] - om[1] * p[0]);
-    aa = ab = bb = av = bv = 0;
-    for (i = 0; i < 3; i++) {
-        aa += a[i] * a[i];
-        ab += a[i] * p[i];
-        bb += p[i] * p[i];
-        av += a[i] * vp[i];
-        bv += p[i] * vp[i];
-    }
-    /* Normal equations of [a, -p] z = -f v, solved by Cramer's rule. */
-    det = aa * bb - ab * ab;
-    if (!(det > tol * tol * aa * bb)) {
+    cross(om, p, g);
+    g[0] += s->u;
+    g[1] += s->v;
+    g[2] += -fdot;
+    cross(g, p, c);
+    cross(vp, p, vxp);
+    cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+    gg = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+    pp = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+    if (!(cc > tol * tol * gg * pp)) {
         return 0;
     }
-    return f * (ab * bv - av * bb) / det;
+    return f * (vxp[0] * c[0] + vxp[1] * c[1] + vxp[2] * c[2]) / cc;
 }
 
 flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,

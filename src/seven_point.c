@@ -109,6 +109,24 @@ int flowcal_seven_point(const flowcal_real rows[63], flowcal_cw out[3])
     flip = FLOWCAL_FABS(f3) < FLOWCAL_FABS(f0);
     nr = flip ? flowcal_cubic_roots(f0, a1, a2, f3, t)
               : flowcal_cubic_roots(f3, a2, a1, f0, t);
+    if (nr == 1) {
+        /* Near a double root the discriminant may round to the wrong sign and the
+         * pair of roots vanish; the critical points of the cubic stand in for them
+         * when the cubic nearly touches zero there (a spare candidate costs LMedS one
+         * evaluation, a lost one can cost the sample). */
+        flowcal_real a = flip ? f0 : f3, b = flip ? a1 : a2;
+        flowcal_real c = flip ? a2 : a1, d = flip ? f3 : f0, crit[3];
+        int nq = flowcal_cubic_roots(0, FLOWCAL_R(3) * a, FLOWCAL_R(2) * b, c, crit);
+        for (k = 0; k < nq && nr < 3; k++) {
+            flowcal_real x = crit[k], ax = FLOWCAL_FABS(x);
+            flowcal_real fx = ((a * x + b) * x + c) * x + d;
+            flowcal_real sc = ((FLOWCAL_FABS(a) * ax + FLOWCAL_FABS(b)) * ax +
+                               FLOWCAL_FABS(c)) * ax + FLOWCAL_FABS(d);
+            if (FLOWCAL_FABS(fx) <= FLOWCAL_R(64) * FLOWCAL_SQRT(FLOWCAL_EPS) * sc) {
+                t[nr++] = x;
+            }
+        }
+    }
     for (k = 0; k < nr; k++) {
         flowcal_real e[9];
         for (i = 0; i < 9; i++) {

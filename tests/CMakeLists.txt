@@ -1,1 +1,24 @@
+find_path(CMOCKA_INCLUDE_DIR cmocka.h)
+find_library(CMOCKA_LIBRARY cmocka)
+if(NOT CMOCKA_INCLUDE_DIR OR NOT CMOCKA_LIBRARY)
+  message(FATAL_ERROR "CMocka not found: apt-get install libcmocka-dev (or -DBUILD_TESTING=OFF)")
+endif()
 
+add_library(flowcal_testlib STATIC scene.c truth.c)
+target_link_libraries(flowcal_testlib PUBLIC flowcal::flowcal)
+target_include_directories(flowcal_testlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  ${CMOCKA_INCLUDE_DIR} ${PROJECT_SOURCE_DIR}/src)
+set_target_properties(flowcal_testlib PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+
+function(flowcal_test name)
+  add_executable(${name} ${name}.c)
+  target_link_libraries(${name} PRIVATE flowcal_testlib ${CMOCKA_LIBRARY})
+  set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+  # Tests may use double freely; they still get the strict warnings otherwise.
+  target_compile_options(${name} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Werror)
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS "unit")
+endfunction()
+
+flowcal_test(test_stages)
+flowcal_test(test_pipeline)

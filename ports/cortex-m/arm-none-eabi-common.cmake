@@ -35,8 +35,13 @@ set(CMAKE_CXX_FLAGS_INIT "${_flowcal_arm_c_flags}")
 set(CMAKE_ASM_FLAGS_INIT "${_flowcal_arm_c_flags}")
 set(CMAKE_EXE_LINKER_FLAGS_INIT "${_flowcal_arm_link_flags}")
 
-# Never pick up host libraries or packages (e.g. the host's libcmocka).
-set(CMAKE_FIND_ROOT_PATH /usr/lib/arm-none-eabi)
+# find_* must never return host files (the host's libcmocka) nor the non-multilib
+# /usr/lib/arm-none-eabi/lib/libm.a (ARM-mode soft-float: fails to link here). The
+# default root is deliberately empty, so link libm as plain `m` (gcc picks the
+# multilib). Pass -DCMAKE_FIND_ROOT_PATH=<dir> to search a real target sysroot.
+if(NOT CMAKE_FIND_ROOT_PATH)
+  set(CMAKE_FIND_ROOT_PATH "${CMAKE_CURRENT_LIST_DIR}/no-sysroot")
+endif()
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE ONLY)

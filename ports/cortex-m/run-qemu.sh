@@ -6,9 +6,10 @@
 #   BOARD                 mps2-an386 (Cortex-M4F) or mps2-an500 (Cortex-M7)
 #   FLOWCAL_QEMU          emulator binary (default qemu-system-arm)
 #   FLOWCAL_QEMU_TIMEOUT  seconds of host time before the run is killed (default 600)
-#   FLOWCAL_QEMU_ICOUNT   if set, add `-icount shift=N`: each instruction takes 2^N ns
-#                         of virtual time, so the 25 MHz FPGAIO counter counts
-#                         instructions (0 = 1 ns/insn; 6 or more = exact counts)
+#   FLOWCAL_QEMU_ICOUNT   if set to N (0..10), add `-icount shift=N,sleep=off`: each
+#                         instruction takes 2^N ns of virtual time, so the 25 MHz
+#                         FPGAIO counter counts instructions (N=0: 1 ns/insn, 40 insns
+#                         per tick; N>=6: exact). sleep=off makes runs reproducible.
 set -u
 
 if [ $# -lt 2 ]; then
@@ -32,9 +33,8 @@ if [ ! -f "$elf" ]; then
 fi
 
 if [ -n "${FLOWCAL_QEMU_ICOUNT:-}" ]; then
-    set -- -icount "shift=${FLOWCAL_QEMU_ICOUNT}" "$@"
+    set -- -icount "shift=${FLOWCAL_QEMU_ICOUNT},sleep=off" "$@"
 fi
-
 
 # </dev/null: QEMU's stdio backend must not wait on or reconfigure a terminal.
 exec timeout --kill-after=10 "${FLOWCAL_QEMU_TIMEOUT:-600}" \

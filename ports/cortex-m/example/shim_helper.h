@@ -1,0 +1,4 @@
+#ifndef SHIM_HELPER_H
+#define SHIM_HELPER_H
+void helper_expect_even(int v);
+#endif

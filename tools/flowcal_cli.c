@@ -1,0 +1,895 @@
+/*
+ * flowcal_cli.c - the `flowcal` command-line program.
+ *
+ *   flowcal solve --pp CX,CY [options] FILE.csv   fit a flow file, print one JSON line
+ *   flowcal demo [options]                        solve a known synthetic scene
+ *   flowcal --version
+ *
+ * Unlike the library, the program may allocate: it sizes every buffer from the sample
+ * count with flowcal_workspace_size() and malloc.
+ *
+ * Exit status: 0 success; 1 the library reported a failure (status in the JSON);
+ * 2 usage error, bad CSV, I/O error or out of memory.
+ */
+#include <errno.h>
+#include <float.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "csv.h"
+#include "demo_scene.h"
+#include "flowcal.h"
+
+#define EXIT_LIBRARY 1
+#define EXIT_USAGE 2
+
+#if defined(FLOWCAL_REAL_FLOAT)
+#define CLI_REAL_MAX ((double)FLT_MAX)
+#define CLI_REAL_FMT "%.9g"  /* digits that round-trip a float */
+#else
+#define CLI_REAL_MAX DBL_MAX
+#define CLI_REAL_FMT "%.17g" /* digits that round-trip a double */
+#endif
+
+#if defined(__GNUC__) || defined(__clang__)
+#define CLI_PRINTF(f, a) __attribute__((format(printf, f, a)))
+#else
+#define CLI_PRINTF(f, a)
+#endif
+
+/* ---- messages ------------------------------------------------------------------- */
+
+static void usage_main(FILE *fp)
+{
+    fputs("usage: flowcal solve --pp CX,CY [options] FILE.csv   (FILE may be - for stdin)\n"
+          "       flowcal demo [--seed N] [--n N] [--noise PX] [--outliers FRAC]"
+          " [--csv OUT.csv]\n"
+          "       flowcal --version\n"
+          "       flowcal COMMAND --help\n"
+          "\n"
+          "Camera self-calibration, ego-motion and structure from optical flow\n"
+          "(Brooks, Chojnacki, van den Hengel and Baumela).\n",
+          fp);
+}
+
+static void usage_solve(FILE *fp)
+{
+    fputs("usage: flowcal solve --pp CX,CY [options] FILE.csv\n"
+          "\n"
+          "Reads flow samples x,y,u,v (pixels, pixels per frame) from FILE (- for\n"
+          "standard input; optional header x,y,u,v; '#' comment lines) and prints one\n"
+          "JSON object on one line: status, f, fdot, omega, v_dir, n, n_inliers,\n"
+          "sigma_px, samples, iterations (estimates null on failure).\n"
+          "\n"
+          "  --pp CX,CY             principal point in pixels (required)\n"
+          "  --points OUT.csv       write X,Y,Z,depth,inlier per sample (|v| = 1)\n"
+          "  --inliers OUT.csv      write 1 or 0 per sample\n"
+          "  --estimator NAME       j1, irls (default) or irls-paper\n"
+          "  --no-robust            fit all samples (no LMedS)\n"
+          "  --seed N               LMedS seed, 0..4294967295 (default 1)\n"
+          "  --outlier-fraction E   assumed outlier share, 0..0.9 (default 0.2)\n"
+          "  --confidence P         chance of one clean sample, 0.5..0.9999 (default 0.95)\n"
+          "  --noise-ratio K        sigma(velocity)/sigma(position), > 0 (default 1)\n"
+          "  --max-samples N        cap on LMedS samples, 1..100000 (default 500)\n"
+          "  --no-adaptive          draw the planned sample count, no more, no fewer\n"
+          "  --no-reclassify        keep the LMedS inliers after the refined fit\n"
+          "  -h, --help             this text\n"
+          "\n"
+          "The output files are written only when the status is ok.\n"
+          "Exit status: 0 ok, 1 the library failed (see \"status\"), 2 usage, CSV or\n"
+          "I/O error (a CSV error gives \"status\": \"bad_csv\" and its \"line\").\n",
+          fp);
+}
+
+static void usage_demo(FILE *fp)
+{
+    fputs("usage: flowcal demo [--seed N] [--n N] [--noise PX] [--outliers FRAC]"
+          " [--csv OUT.csv]\n"
+          "\n"
+          "Builds a seeded synthetic scene (f = 800 px, fdot = 8 px/frame, principal\n"
+          "point (330, 250) in a 640x480 image, omega = (0.002, -0.003, 0.001) rad/frame,\n"
+          "v along (0.3, 0.1, 1), depths 2..6), solves it with the default options and\n"
+          "the true principal point, and prints truth against estimate.\n"
+          "\n"
+          "  --seed N          scene seed (default 1)\n"
+          "  --n N             number of samples (default 200)\n"
+          "  --noise PX        Gaussian noise on x, y (px) and u, v (px/frame), >= 0\n"
+          "                    (default 0.1)\n"
+          "  --outliers FRAC   share of samples with random flow, 0..1 (default 0.2)\n"
+          "  --csv OUT.csv     also write the flow as CSV for `flowcal solve --pp 330,250`\n"
+          "                    (- writes it to stdout and the table to stderr)\n"
+          "  -h, --help        this text\n"
+          "\n"
+          "Exit status: 0 ok, 1 the library failed, 2 usage or I/O error.\n",
+          fp);
+}
+
+static int usage_error(const char *cmd, const char *fmt, ...) CLI_PRINTF(2, 3);
+
+/* Prints "flowcal CMD: message" and a hint; returns EXIT_USAGE. */
+static int usage_error(const char *cmd, const char *fmt, ...)
+{
+    va_list ap;
+    fprintf(stderr, "flowcal%s%s: ", cmd != NULL ? " " : "", cmd != NULL ? cmd : "");
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, "\nTry 'flowcal%s%s --help'.\n", cmd != NULL ? " " : "",
+            cmd != NULL ? cmd : "");
+    return EXIT_USAGE;
+}
+
+/* ---- option values ----------------------------------------------------------------- */
+
+/* The whole of s is one finite number. */
+static int parse_double(const char *s, double *out)
+{
+    char *end;
+    double d;
+    if (*s == '\0') {
+        return 0;
+    }
+    errno = 0;
+    d = strtod(s, &end);
+    if (*end != '\0' || errno == ERANGE || !isfinite(d)) {
+        return 0;
+    }
+    *out = d;
+    return 1;
+}
+
+/* A finite number that fits flowcal_real. */
+static int parse_real(const char *s, flowcal_real *out)
+{
+    double d;
+    if (!parse_double(s, &d) || fabs(d) > CLI_REAL_MAX) {
+        return 0;
+    }
+    *out = (flowcal_real)d;
+    return 1;
+}
+
+/* Decimal digits only (no sign, no blanks), at most max. */
+static int parse_uint(const char *s, unsigned long long max, unsigned long long *out)
+{
+    const char *p;
+    unsigned long long v;
+    char *end;
+    if (*s == '\0') {
+        return 0;
+    }
+    for (p = s; *p != '\0'; p++) {
+        if (*p < '0' || *p > '9') {
+            return 0;
+        }
+    }
+    errno = 0;
+    v = strtoull(s, &end, 10);
+    if (*end != '\0' || errno == ERANGE || v > max) {
+        return 0;
+    }
+    *out = v;
+    return 1;
+}
+
+/* "CX,CY": two finite numbers. */
+static int parse_pp(const char *s, flowcal_real *cx, flowcal_real *cy)
+{
+    char buf[128];
+    const char *comma = strchr(s, ',');
+    size_t len = strlen(s);
+    if (comma == NULL || len >= sizeof buf || strchr(comma + 1, ',') != NULL) {
+        return 0;
+    }
+    memcpy(buf, s, len + 1u);
+    buf[comma - s] = '\0';
+    return parse_real(buf, cx) && parse_real(buf + (comma - s) + 1, cy);
+}
+
+/*
+ * Matches argv[*i] against option `name`, either "--name VALUE" or "--name=VALUE".
+ * Returns 1 and sets *val (advancing *i past a separate value), 0 when argv[*i] is
+ * another option, -1 when the value is missing.
+ */
+static int opt_value(int argc, char **argv, int *i, const char *name, const char **val)
+{
+    const char *a = argv[*i];
+    size_t len = strlen(name);
+    if (strncmp(a, name, len) != 0) {
+        return 0;
+    }
+    if (a[len] == '=') {
+        *val = a + len + 1;
+        return 1;
+    }
+    if (a[len] != '\0') {
+        return 0;
+    }
+    if (*i + 1 >= argc) {
+        return -1;
+    }
+    (*i)++;
+    *val = argv[*i];
+    return 1;
+}
+
+/* ---- input ---------------------------------------------------------------------- */
+
+/* Reads the whole of fp; returns 0, or an errno-style code (ENOMEM for memory). */
+static int read_stream(FILE *fp, char **buf, size_t *len)
+{
+    size_t cap = 65536u, used = 0;
+    char *p = (char *)malloc(cap);
+    if (p == NULL) {
+        return ENOMEM;
+    }
+    for (;;) {
+        size_t got;
+        if (used == cap) {
+            char *q;
+            if (cap > SIZE_MAX / 2u) {
+                free(p);
+                return ENOMEM;
+            }
+            q = (char *)realloc(p, cap * 2u);
+            if (q == NULL) {
+                free(p);
+                return ENOMEM;
+            }
+            p = q;
+            cap *= 2u;
+        }
+        got = fread(p + used, 1u, cap - used, fp);
+        used += got;
+        if (got == 0) {
+            break;
+        }
+    }
+    if (ferror(fp)) {
+        int e = errno != 0 ? errno : EIO;
+        free(p);
+        return e;
+    }
+    *buf = p;
+    *len = used;
+    return 0;
+}
+
+static int read_input(const char *path, char **buf, size_t *len)
+{
+    FILE *fp;
+    int e;
+    if (strcmp(path, "-") == 0) {
+        return read_stream(stdin, buf, len);
+    }
+    errno = 0;
+    fp = fopen(path, "rb");
+    if (fp == NULL) {
+        return errno != 0 ? errno : ENOENT;
+    }
+    e = read_stream(fp, buf, len);
+    fclose(fp);
+    return e;
+}
+
+/* ---- output ----------------------------------------------------------------------- */
+
+static void json_num(double x)
+{
+    if (isfinite(x)) {
+        printf("%.10g", x);
+    } else {
+        fputs("null", stdout); /* JSON has no NaN or Inf */
+    }
+}
+
+static void json_vec3(const flowcal_real *a)
+{
+    if (a == NULL) {
+        fputs("null", stdout);
+        return;
+    }
+    putchar('[');
+    json_num((double)a[0]);
+    fputs(", ", stdout);
+    json_num((double)a[1]);
+    fputs(", ", stdout);
+    json_num((double)a[2]);
+    putchar(']');
+}
+
+static void json_count(const flowcal_result *r, size_t v)
+{
+    if (r == NULL) {
+        fputs("null", stdout);
+    } else {
+        printf("%zu", v);
+    }
+}
+
+/*
+ * The one JSON line of `flowcal solve`. r == NULL: the library did not run (every
+ * number null); r != NULL: counters from r, estimates only when r->status is ok.
+ * line > 0 adds "line" (bad CSV).
+ */
+static void print_json(const char *status, size_t line, const flowcal_result *r)
+{
+    int est = r != NULL && r->status == FLOWCAL_OK;
+    printf("{\"status\": \"%s\"", status);
+    if (line > 0) {
+        printf(", \"line\": %zu", line);
+    }
+    fputs(", \"f\": ", stdout);
+    if (est) {
+        json_num((double)r->calib.f);
+    } else {
+        fputs("null", stdout);
+    }
+    fputs(", \"fdot\": ", stdout);
+    if (est) {
+        json_num((double)r->calib.fdot);
+    } else {
+        fputs("null", stdout);
+    }
+    fputs(", \"omega\": ", stdout);
+    json_vec3(est ? r->calib.omega : NULL);
+    fputs(", \"v_dir\": ", stdout);
+    json_vec3(est ? r->calib.v_dir : NULL);
+    fputs(", \"n\": ", stdout);
+    json_count(r, r != NULL ? r->n : 0u);
+    fputs(", \"n_inliers\": ", stdout);
+    json_count(r, r != NULL ? r->n_inliers : 0u);
+    fputs(", \"sigma_px\": ", stdout);
+    if (est) {
+        json_num((double)r->sigma);
+    } else {
+        fputs("null", stdout);
+    }
+    fputs(", \"samples\": ", stdout);
+    json_count(r, r != NULL ? (size_t)r->samples : 0u);
+    fputs(", \"iterations\": ", stdout);
+    json_count(r, r != NULL ? (size_t)r->iterations : 0u);
+    fputs("}\n", stdout);
+}
+
+/* Closes fp and reports whether every write to it succeeded. */
+static int close_ok(FILE *fp)
+{
+    int bad = ferror(fp);
+    if (fp == stdout) {
+        return fflush(fp) == 0 && !bad;
+    }
+    return (fclose(fp) == 0) && !bad;
+}
+
+static int write_points(const char *path, size_t n, const flowcal_real *points,
+                        const flowcal_real *depth, const uint8_t *inl)
+{
+    size_t i;
+    FILE *fp = fopen(path, "w");
+    if (fp == NULL) {
+        return 0;
+    }
+    fputs("X,Y,Z,depth,inlier\n", fp);
+    for (i = 0; i < n; i++) {
+        fprintf(fp, "%.10g,%.10g,%.10g,%.10g,%d\n", (double)points[3 * i],
+                (double)points[3 * i + 1], (double)points[3 * i + 2], (double)depth[i],
+                inl[i] ? 1 : 0);
+    }
+    return close_ok(fp);
+}
+
+static int write_inliers(const char *path, size_t n, const uint8_t *inl)
+{
+    size_t i;
+    FILE *fp = fopen(path, "w");
+    if (fp == NULL) {
+        return 0;
+    }
+    fputs("inlier\n", fp);
+    for (i = 0; i < n; i++) {
+        fputs(inl[i] ? "1\n" : "0\n", fp);
+    }
+    return close_ok(fp);
+}
+
+/* ---- flowcal solve ------------------------------------------------------------------ */
+
+static int cmd_solve(int argc, char **argv)
+{
+    static const char cmd[] = "solve";
+    flowcal_options opt;
+    flowcal_result res;
+    flowcal_status st;
+    flowcal_csv_status cst;
+    const char *file = NULL, *points_path = NULL, *inliers_path = NULL, *name, *msg;
+    const char *status;
+    char *text = NULL;
+    flowcal_flow *flow = NULL;
+    void *work = NULL;
+    uint8_t *inl = NULL;
+    flowcal_real *depth = NULL, *points = NULL;
+    size_t n = 0, n2 = 0, line = 0, ws;
+    int i, have_pp = 0, only_files = 0, e, rc;
+
+    flowcal_options_init(&opt);
+    memset(&res, 0, sizeof res);
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i], *val = NULL;
+        int m;
+        if (only_files || a[0] != '-' || a[1] == '\0') {
+            if (file != NULL) {
+                return usage_error(cmd, "more than one input file ('%s' and '%s')", file,
+                                   a);
+            }
+            file = a;
+            continue;
+        }
+        if (strcmp(a, "--") == 0) {
+            only_files = 1;
+        } else if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage_solve(stdout);
+            return 0;
+        } else if (strcmp(a, "--no-robust") == 0) {
+            opt.robust = 0;
+        } else if (strcmp(a, "--no-adaptive") == 0) {
+            opt.adaptive = 0;
+        } else if (strcmp(a, "--no-reclassify") == 0) {
+            opt.reclassify = 0;
+        } else if ((m = opt_value(argc, argv, &i, "--pp", &val)) != 0) {
+            if (m < 0 || !parse_pp(val, &opt.cx, &opt.cy)) {
+                return usage_error(cmd, "--pp needs CX,CY: two numbers, e.g. --pp 320,240"
+                                   "%s%s%s", m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            have_pp = 1;
+        } else if ((m = opt_value(argc, argv, &i, "--points", &val)) != 0 ||
+                   (m = opt_value(argc, argv, &i, "--inliers", &val)) != 0) {
+            int is_points = strncmp(a, "--points", 8) == 0;
+            if (m < 0 || val[0] == '\0') {
+                return usage_error(cmd, "%s needs an output file name",
+                                   is_points ? "--points" : "--inliers");
+            }
+            if (strcmp(val, "-") == 0) {
+                return usage_error(cmd, "%s cannot write to standard output (it carries "
+                                   "the JSON)", is_points ? "--points" : "--inliers");
+            }
+            if (is_points) {
+                points_path = val;
+            } else {
+                inliers_path = val;
+            }
+        } else if ((m = opt_value(argc, argv, &i, "--estimator", &val)) != 0) {
+            if (m > 0 && strcmp(val, "j1") == 0) {
+                opt.estimator = FLOWCAL_EST_J1;
+            } else if (m > 0 && strcmp(val, "irls") == 0) {
+                opt.estimator = FLOWCAL_EST_IRLS;
+            } else if (m > 0 && strcmp(val, "irls-paper") == 0) {
+                opt.estimator = FLOWCAL_EST_IRLS_PAPER;
+            } else {
+                return usage_error(cmd, "--estimator must be j1, irls or irls-paper%s%s%s",
+                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+        } else if ((m = opt_value(argc, argv, &i, "--seed", &val)) != 0) {
+            unsigned long long s;
+            if (m < 0 || !parse_uint(val, 0xFFFFFFFFull, &s)) {
+                return usage_error(cmd, "--seed must be an integer in 0..4294967295%s%s%s",
+                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            opt.seed = (uint32_t)s;
+        } else if ((m = opt_value(argc, argv, &i, "--max-samples", &val)) != 0) {
+            unsigned long long s;
+            if (m < 0 || !parse_uint(val, 100000ull, &s) || s < 1u) {
+                return usage_error(cmd, "--max-samples must be an integer in 1..100000"
+                                   "%s%s%s", m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            opt.max_samples = (uint32_t)s;
+        } else if ((m = opt_value(argc, argv, &i, "--outlier-fraction", &val)) != 0) {
+            double d = 0;
+            if (m < 0 || !parse_double(val, &d) || !(d >= 0 && d <= 0.9)) {
+                return usage_error(cmd, "--outlier-fraction must be a number in [0, 0.9]"
+                                   "%s%s%s", m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            opt.outlier_fraction = (flowcal_real)d;
+        } else if ((m = opt_value(argc, argv, &i, "--confidence", &val)) != 0) {
+            double d = 0;
+            if (m < 0 || !parse_double(val, &d) || !(d >= 0.5 && d <= 0.9999)) {
+                return usage_error(cmd, "--confidence must be a number in [0.5, 0.9999]"
+                                   "%s%s%s", m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            opt.confidence = (flowcal_real)d;
+        } else if ((m = opt_value(argc, argv, &i, "--noise-ratio", &val)) != 0) {
+            flowcal_real k = 0;
+            if (m < 0 || !parse_real(val, &k) || !(k > 0)) {
+                return usage_error(cmd, "--noise-ratio must be a number > 0%s%s%s",
+                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            opt.noise_ratio = k;
+        } else {
+            return usage_error(cmd, "unknown option '%s'", a);
+        }
+    }
+    if (!have_pp) {
+        return usage_error(cmd, "the principal point is required: --pp CX,CY");
+    }
+    if (file == NULL) {
+        return usage_error(cmd, "no input file (use - for standard input)");
+    }
+    name = strcmp(file, "-") == 0 ? "<stdin>" : file;
+
+    e = read_input(file, &text, &n);
+    if (e != 0) {
+        fprintf(stderr, "flowcal: %s: %s\n", name, strerror(e));
+        print_json(e == ENOMEM ? "out_of_memory" : "io_error", 0, NULL);
+        return EXIT_USAGE;
+    }
+    /* Count and validate first, so the sample buffer is sized exactly. */
+    cst = flowcal_csv_parse(text, n, NULL, 0, &n2, &line, &msg);
+    if (cst == FLOWCAL_CSV_OK) {
+        if (n2 > SIZE_MAX / sizeof *flow ||
+            (flow = (flowcal_flow *)malloc(n2 * sizeof *flow)) == NULL) {
+            free(text);
+            fprintf(stderr, "flowcal: %s: out of memory for %zu samples\n", name, n2);
+            print_json("out_of_memory", 0, NULL);
+            return EXIT_USAGE;
+        }
+        cst = flowcal_csv_parse(text, n, flow, n2, &n2, &line, &msg);
+    }
+    free(text);
+    if (cst != FLOWCAL_CSV_OK) {
+        free(flow);
+        fprintf(stderr, "flowcal: %s:%zu: %s\n", name, line, msg != NULL ? msg : "bad CSV");
+        print_json("bad_csv", line > 0 ? line : 1u, NULL);
+        return EXIT_USAGE;
+    }
+    n = n2;
+
+    ws = flowcal_workspace_size(n, &opt);
+    work = ws > 0 ? malloc(ws) : NULL;
+    if (points_path != NULL || inliers_path != NULL) {
+        inl = (uint8_t *)malloc(n);
+    }
+    if (points_path != NULL) {
+        /* n * 3 reals cannot overflow: n samples of four reals are already in memory */
+        depth = (flowcal_real *)malloc(n * sizeof *depth);
+        points = (flowcal_real *)malloc(3u * n * sizeof *points);
+    }
+    if (work == NULL || ((points_path != NULL || inliers_path != NULL) && inl == NULL) ||
+        (points_path != NULL && (depth == NULL || points == NULL))) {
+        fprintf(stderr, "flowcal: %s: out of memory for %zu samples\n", name, n);
+        print_json("out_of_memory", 0, NULL);
+        rc = EXIT_USAGE;
+        goto out;
+    }
+
+    st = flowcal_solve(flow, n, &opt, work, ws, &res, inl, depth, points);
+    status = flowcal_status_str(st);
+    rc = (st == FLOWCAL_OK) ? 0 : EXIT_LIBRARY;
+    if (st == FLOWCAL_OK && points_path != NULL &&
+        !write_points(points_path, n, points, depth, inl)) {
+        fprintf(stderr, "flowcal: %s: cannot write: %s\n", points_path, strerror(errno));
+        status = "io_error";
+        res.status = FLOWCAL_ERR_BAD_ARG; /* estimates printed as null */
+        rc = EXIT_USAGE;
+    }
+    if (rc == 0 && inliers_path != NULL && !write_inliers(inliers_path, n, inl)) {
+        fprintf(stderr, "flowcal: %s: cannot write: %s\n", inliers_path, strerror(errno));
+        status = "io_error";
+        res.status = FLOWCAL_ERR_BAD_ARG;
+        rc = EXIT_USAGE;
+    }
+    if (st != FLOWCAL_OK) {
+        fprintf(stderr, "flowcal: %s: %s\n", name, status);
+    }
+    print_json(status, 0, &res);
+
+out:
+    free(points);
+    free(depth);
+    free(inl);
+    free(work);
+    free(flow);
+    return rc;
+}
+
+/* ---- flowcal demo ------------------------------------------------------------------- */
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Median of a[0 .. n) (sorts a); NaN for n = 0. */
+static double median(double *a, size_t n)
+{
+    if (n == 0) {
+        return (double)NAN; /* NAN is a float constant */
+    }
+    qsort(a, n, sizeof *a, cmp_double);
+    return (n % 2u) ? a[n / 2u] : 0.5 * (a[n / 2u - 1u] + a[n / 2u]);
+}
+
+static int write_flow_csv(const char *path, const demo_scene *s, size_t n,
+                          const flowcal_flow *flow)
+{
+    size_t i;
+    FILE *fp = strcmp(path, "-") == 0 ? stdout : fopen(path, "w");
+    if (fp == NULL) {
+        return 0;
+    }
+    fprintf(fp, "# flowcal demo scene: seed %llu, %zu samples, noise %g px, %g outliers\n"
+            "# truth: f %g px, fdot %g px/frame, principal point %g,%g\n"
+            "# try: flowcal solve --pp %g,%g FILE\n"
+            "x,y,u,v\n",
+            (unsigned long long)s->seed, n, s->noise_px, s->outlier_frac, s->f, s->fdot,
+            s->cx, s->cy, s->cx, s->cy);
+    /* Enough digits to round-trip, so `flowcal solve` sees the very samples the demo
+     * solved. */
+    for (i = 0; i < n; i++) {
+        fprintf(fp, CLI_REAL_FMT "," CLI_REAL_FMT "," CLI_REAL_FMT "," CLI_REAL_FMT "\n",
+                (double)flow[i].x, (double)flow[i].y, (double)flow[i].u, (double)flow[i].v);
+    }
+    return close_ok(fp);
+}
+
+/* One table row: name, truth, estimate (or "-" when est is 0), error text. */
+static void row(FILE *fp, const char *q, double truth, const double *est, const char *err)
+{
+    fprintf(fp, "  %-22s %14.6g ", q, truth);
+    if (est != NULL) {
+        fprintf(fp, "%14.6g", *est);
+    } else {
+        fprintf(fp, "%14s", "-");
+    }
+    fprintf(fp, "   %s\n", err);
+}
+
+static void demo_report(FILE *fp, const demo_scene *s, size_t n, const flowcal_flow *flow,
+                        const double *true_depth, const uint8_t *is_out,
+                        const flowcal_result *r, const uint8_t *inl,
+                        const flowcal_real *depth, double *tmp)
+{
+    static const char *const om_name[3] = {"omega_x (rad/frame)", "omega_y (rad/frame)",
+                                           "omega_z (rad/frame)"};
+    static const char *const v_name[3] = {"v_dir x", "v_dir y", "v_dir z"};
+    const int ok = r->status == FLOWCAL_OK;
+    double vn = sqrt(s->v[0] * s->v[0] + s->v[1] * s->v[1] + s->v[2] * s->v[2]);
+    double on = sqrt(s->omega[0] * s->omega[0] + s->omega[1] * s->omega[1] +
+                     s->omega[2] * s->omega[2]);
+    double e, d2, dot, cr[3], ve[3], vt[3];
+    size_t i, k, n_out = 0, n_in_true = 0, caught = 0, rejected = 0;
+    char buf[96];
+    int j;
+
+    for (i = 0, k = 0; i < n; i++) {
+        n_out += is_out[i] ? 1u : 0u;
+        if (!is_out[i]) {
+            tmp[k++] = sqrt((double)flow[i].u * (double)flow[i].u +
+                            (double)flow[i].v * (double)flow[i].v);
+        }
+    }
+    n_in_true = n - n_out;
+    fprintf(fp, "flowcal demo: %zu samples (%zu outliers), noise %g px, seed %llu, "
+            "flowcal_real = %s\n", n, n_out, s->noise_px, (unsigned long long)s->seed,
+            FLOWCAL_REAL_NAME);
+    fprintf(fp, "  %gx%g image, principal point (%g, %g) given, depths %g..%g, "
+            "median inlier flow %.3g px/frame\n\n", s->width, s->height, s->cx, s->cy,
+            s->zmin, s->zmax, median(tmp, k));
+    fprintf(fp, "  %-22s %14s %14s   %s\n", "quantity", "truth", "estimate", "error");
+
+    /* r->calib is only meaningful (and only written) when ok */
+    buf[0] = '\0';
+    e = ok ? (double)r->calib.f : 0;
+    if (ok) {
+        sprintf(buf, "%.3g %%", 100.0 * fabs(e - s->f) / s->f);
+    }
+    row(fp, "f (px)", s->f, ok ? &e : NULL, buf);
+    e = ok ? (double)r->calib.fdot : 0;
+    if (ok) {
+        sprintf(buf, "%.3g %%", 100.0 * fabs(e - s->fdot) / fabs(s->fdot));
+    }
+    row(fp, "fdot (px/frame)", s->fdot, ok ? &e : NULL, buf);
+    d2 = 0;
+    for (j = 0; j < 3; j++) {
+        e = ok ? (double)r->calib.omega[j] : 0;
+        d2 += (e - s->omega[j]) * (e - s->omega[j]);
+        if (ok) {
+            sprintf(buf, "%+.2e", e - s->omega[j]);
+        }
+        row(fp, om_name[j], s->omega[j], ok ? &e : NULL, buf);
+    }
+    if (ok) {
+        fprintf(fp, "  %-22s %14s %14s   %.3g %% of |omega|\n", "omega", "", "",
+                100.0 * sqrt(d2) / on);
+    }
+    for (j = 0; j < 3; j++) {
+        vt[j] = s->v[j] / vn;
+        ve[j] = ok ? (double)r->calib.v_dir[j] : 0;
+        row(fp, v_name[j], vt[j], ok ? &ve[j] : NULL, "");
+    }
+    if (ok) {
+        /* atan2(|a x b|, a . b): accurate for small angles, unlike acos */
+        cr[0] = ve[1] * vt[2] - ve[2] * vt[1];
+        cr[1] = ve[2] * vt[0] - ve[0] * vt[2];
+        cr[2] = ve[0] * vt[1] - ve[1] * vt[0];
+        dot = ve[0] * vt[0] + ve[1] * vt[1] + ve[2] * vt[2];
+        fprintf(fp, "  %-22s %14s %14s   %.3g deg\n", "v_dir angle", "", "",
+                atan2(sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]), dot) *
+                    (180.0 / 3.141592653589793));
+        /* depth truth in the unit |v| = 1, over samples that are true inliers and that
+         * the fit kept */
+        for (i = 0, k = 0; i < n; i++) {
+            if (!is_out[i] && inl[i]) {
+                tmp[k++] = fabs((double)depth[i] - true_depth[i]) / true_depth[i];
+            }
+        }
+        sprintf(buf, "%.3g %% median over %zu", 100.0 * median(tmp, k), k);
+        fprintf(fp, "  %-22s %14s %14s   %s\n", "depth (|v| = 1)", "", "", buf);
+        for (i = 0; i < n; i++) {
+            caught += (is_out[i] && !inl[i]) ? 1u : 0u;
+            rejected += (!is_out[i] && !inl[i]) ? 1u : 0u;
+        }
+        fprintf(fp, "  %-22s %14zu %14zu   %s\n", "inliers", n_in_true, r->n_inliers, "");
+        sprintf(buf, "%zu good samples rejected", rejected);
+        fprintf(fp, "  %-22s %14zu %14zu   %s\n", "outliers caught", n_out, caught, buf);
+        fprintf(fp, "  %-22s %14s %14.4g   px\n", "sigma", "", (double)r->sigma);
+    }
+    fprintf(fp, "  LMedS samples %u, IRLS iterations %u\n", (unsigned)r->samples,
+            (unsigned)r->iterations);
+    fprintf(fp, "\nstatus: %s\n", flowcal_status_str(r->status));
+}
+
+static int cmd_demo(int argc, char **argv)
+{
+    static const char cmd[] = "demo";
+    demo_scene s;
+    flowcal_options opt;
+    flowcal_result res;
+    flowcal_status st;
+    const char *csv_path = NULL;
+    flowcal_flow *flow = NULL;
+    double *true_depth = NULL, *tmp = NULL;
+    uint8_t *is_out = NULL, *inl = NULL;
+    flowcal_real *depth = NULL;
+    void *work = NULL;
+    size_t n = 200u, ws = 0;
+    int i, rc;
+    FILE *table = stdout;
+
+    demo_scene_init(&s);
+    memset(&res, 0, sizeof res);
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i], *val = NULL;
+        int m;
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage_demo(stdout);
+            return 0;
+        } else if ((m = opt_value(argc, argv, &i, "--seed", &val)) != 0) {
+            unsigned long long v;
+            if (m < 0 || !parse_uint(val, 0xFFFFFFFFFFFFFFFFull, &v)) {
+                return usage_error(cmd, "--seed must be a non-negative integer%s%s%s",
+                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            s.seed = (uint64_t)v;
+        } else if ((m = opt_value(argc, argv, &i, "--n", &val)) != 0) {
+            unsigned long long v;
+            /* well beyond any demo, and small enough that no size below overflows */
+            if (m < 0 || !parse_uint(val, 100000000ull, &v) || v < 1u) {
+                return usage_error(cmd, "--n must be an integer in 1..100000000%s%s%s",
+                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            n = (size_t)v;
+        } else if ((m = opt_value(argc, argv, &i, "--noise", &val)) != 0) {
+            double d = 0;
+            if (m < 0 || !parse_double(val, &d) || !(d >= 0)) {
+                return usage_error(cmd, "--noise must be a number >= 0 (pixels)%s%s%s",
+                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            s.noise_px = d;
+        } else if ((m = opt_value(argc, argv, &i, "--outliers", &val)) != 0) {
+            double d = 0;
+            if (m < 0 || !parse_double(val, &d) || !(d >= 0 && d <= 1)) {
+                return usage_error(cmd, "--outliers must be a fraction in [0, 1]%s%s%s",
+                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
+                                   m < 0 ? "" : "')");
+            }
+            s.outlier_frac = d;
+        } else if ((m = opt_value(argc, argv, &i, "--csv", &val)) != 0) {
+            if (m < 0 || val[0] == '\0') {
+                return usage_error(cmd, "--csv needs an output file name (or -)");
+            }
+            csv_path = val;
+        } else {
+            return usage_error(cmd, "unexpected argument '%s'", a);
+        }
+    }
+    if (csv_path != NULL && strcmp(csv_path, "-") == 0) {
+        table = stderr; /* stdout carries the CSV */
+    }
+
+    ws = flowcal_workspace_size(n, NULL);
+    flow = (flowcal_flow *)malloc(n * sizeof *flow);
+    true_depth = (double *)malloc(n * sizeof *true_depth);
+    tmp = (double *)malloc(n * sizeof *tmp);
+    is_out = (uint8_t *)malloc(n);
+    inl = (uint8_t *)malloc(n);
+    depth = (flowcal_real *)malloc(n * sizeof *depth);
+    work = ws > 0 ? malloc(ws) : NULL;
+    if (flow == NULL || true_depth == NULL || tmp == NULL || is_out == NULL ||
+        inl == NULL || depth == NULL || work == NULL) {
+        fprintf(stderr, "flowcal demo: out of memory for %zu samples\n", n);
+        rc = EXIT_USAGE;
+        goto out;
+    }
+    demo_scene_generate(&s, n, flow, true_depth, is_out);
+    if (csv_path != NULL && !write_flow_csv(csv_path, &s, n, flow)) {
+        fprintf(stderr, "flowcal demo: %s: cannot write: %s\n", csv_path,
+                strerror(errno));
+        rc = EXIT_USAGE;
+        goto out;
+    }
+
+    flowcal_options_init(&opt);
+    opt.cx = (flowcal_real)s.cx;
+    opt.cy = (flowcal_real)s.cy;
+    st = flowcal_solve(flow, n, &opt, work, ws, &res, inl, depth, NULL);
+    demo_report(table, &s, n, flow, true_depth, is_out, &res, inl, depth, tmp);
+    rc = (st == FLOWCAL_OK) ? 0 : EXIT_LIBRARY;
+
+out:
+    free(work);
+    free(depth);
+    free(inl);
+    free(is_out);
+    free(tmp);
+    free(true_depth);
+    free(flow);
+    return rc;
+}
+
+/* ---- main ------------------------------------------------------------------------- */
+
+int main(int argc, char **argv)
+{
+    int rc;
+    if (argc < 2) {
+        usage_main(stderr);
+        return EXIT_USAGE;
+    }
+    if (strcmp(argv[1], "solve") == 0) {
+        rc = cmd_solve(argc - 1, argv + 1);
+    } else if (strcmp(argv[1], "demo") == 0) {
+        rc = cmd_demo(argc - 1, argv + 1);
+    } else if (strcmp(argv[1], "--version") == 0) {
+        printf("flowcal %s (flowcal_real = %s)\n", FLOWCAL_VERSION_STRING,
+               FLOWCAL_REAL_NAME);
+        rc = 0;
+    } else if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0 ||
+               strcmp(argv[1], "help") == 0) {
+        usage_main(stdout);
+        rc = 0;
+    } else {
+        return usage_error(NULL, "unknown command '%s' (solve, demo or --version)",
+                           argv[1]);
+    }
+    /* A full disk or closed pipe on stdout must not pass for success. */
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        fprintf(stderr, "flowcal: error writing to standard output\n");
+        return EXIT_USAGE;
+    }
+    return rc;
+}
