@@ -22,3 +22,9 @@ endfunction()
 
 flowcal_test(test_stages)
 flowcal_test(test_pipeline)
+
+# The Eigen oracle (tests/oracle/, C++17, header-only Eigen): built when Eigen is found.
+option(FLOWCAL_ORACLE "Build the Eigen oracle harness" ON)
+if(FLOWCAL_ORACLE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/oracle/CMakeLists.txt)
+  add_subdirectory(oracle)
+endif()
