@@ -22,9 +22,17 @@ endfunction()
 
 flowcal_test(test_stages)
 flowcal_test(test_pipeline)
+flowcal_test(test_badinput)
 
 # The Eigen oracle (tests/oracle/, C++17, header-only Eigen): built when Eigen is found.
 option(FLOWCAL_ORACLE "Build the Eigen oracle harness" ON)
 if(FLOWCAL_ORACLE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/oracle/CMakeLists.txt)
   add_subdirectory(oracle)
+endif()
+
+# nm: no allocator, no .data/.bss, only flowcal_ exports.
+if(CMAKE_NM)
+  add_test(NAME symbols COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_symbols.sh
+           ${CMAKE_NM} $<TARGET_FILE:flowcal>)
+  set_tests_properties(symbols PROPERTIES LABELS "unit")
 endif()

@@ -1,0 +1,71 @@
+#!/bin/sh
+# check.sh - install what the tests need (Debian), then build and test flowcal every
+# way CI does: gcc and clang, float and double, the sanitizers, the installed package
+# and the README's example. This is the README's test command and what .ci/run runs.
+set -eu
+cd "$(dirname "$0")/.."
+root=$(pwd)
+out=${FLOWCAL_CHECK_DIR:-$root/build-check}
+jobs=$(nproc 2>/dev/null || echo 2)
+
+need=""
+for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev pkg-config; do
+    dpkg -s "$pkg" >/dev/null 2>&1 || need="$need $pkg"
+done
+if [ -n "$need" ]; then
+    echo "== installing:$need"
+    sudo_=""
+    [ "$(id -u)" -eq 0 ] || sudo_=sudo
+    $sudo_ apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -qq $need >/dev/null
+fi
+
+run_config() { # name, cmake args...
+    name=$1
+    shift
+    echo "== $name"
+    cmake -S "$root" -B "$out/$name" -DCMAKE_BUILD_TYPE=RelWithDebInfo "$@" >/dev/null
+    cmake --build "$out/$name" -j "$jobs" >/dev/null
+    ctest --test-dir "$out/$name" --output-on-failure -j "$jobs"
+}
+
+for cc in gcc clang; do
+    for real in double float; do
+        CC=$cc CXX=$( [ $cc = gcc ] && echo g++ || echo clang++ ) \
+            run_config "$cc-$real" -DFLOWCAL_REAL=$real
+    done
+done
+
+# AddressSanitizer + UndefinedBehaviorSanitizer, no recovery.
+san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+for real in double float; do
+    CC=gcc CXX=g++ run_config "asan-$real" -DFLOWCAL_REAL=$real \
+        -DCMAKE_C_FLAGS="$san" -DCMAKE_CXX_FLAGS="$san" \
+        -DCMAKE_EXE_LINKER_FLAGS="$san"
+done
+
+# The built-in example runs (the README's first command).
+"$out/gcc-double/tools/flowcal" demo
+
+# Install, then build the README's example against the package: find_package and
+# pkg-config.
+echo "== install + consumer"
+prefix="$out/prefix"
+cmake --install "$out/gcc-double" --prefix "$prefix" >/dev/null
+awk '/<!-- example:begin -->/{f=1; next} /<!-- example:end -->/{f=0} f' README.md |
+    sed '/^```/d' > "$out/example.c"
+cmake -S "$root/tests/consumer" -B "$out/consumer" -DCMAKE_PREFIX_PATH="$prefix" \
+    -DEXAMPLE_SOURCE="$out/example.c" >/dev/null
+cmake --build "$out/consumer" >/dev/null
+"$out/consumer/example"
+PKG_CONFIG_PATH="$prefix/lib/pkgconfig" cc -std=c99 -Wall -Werror "$out/example.c" \
+    $(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --cflags --libs --static flowcal) \
+    -o "$out/example-pc"
+"$out/example-pc"
+
+# Cortex-M under QEMU, when the port's script is present.
+if [ -x "$root/ports/ci.sh" ]; then
+    echo "== ports"
+    "$root/ports/ci.sh"
+fi
+echo "== all checks passed"
