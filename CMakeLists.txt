@@ -7,6 +7,7 @@ set_property(CACHE FLOWCAL_REAL PROPERTY STRINGS float double)
 if(NOT FLOWCAL_REAL MATCHES "^(float|double)$")
   message(FATAL_ERROR "FLOWCAL_REAL must be float or double, not '${FLOWCAL_REAL}'")
 endif()
+include(GNUInstallDirs)
 option(FLOWCAL_WERROR "Treat warnings as errors" ON)
 option(FLOWCAL_BUILD_TOOLS "Build the flowcal command-line program" ${PROJECT_IS_TOP_LEVEL})
 
@@ -60,7 +61,6 @@ if(BUILD_TESTING AND PROJECT_IS_TOP_LEVEL)
 endif()
 
 # ---- install: find_package(flowcal CONFIG) and pkg-config ------------------------
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS flowcal EXPORT flowcal-targets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
@@ -76,6 +76,8 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/flowcal-config-vers
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flowcal-config.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/flowcal-config-version.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flowcal)
+# Relocatable: the prefix is found from where the .pc file lies.
+file(RELATIVE_PATH FLOWCAL_PC_TO_PREFIX "/p/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/p")
 configure_file(cmake/flowcal.pc.in ${CMAKE_CURRENT_BINARY_DIR}/flowcal.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flowcal.pc
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
