@@ -47,8 +47,10 @@ typedef struct flowcal_norm {
     flowcal_real tau;     /* time scale: normalised time = time / tau */
 } flowcal_norm;
 
+/* Over the samples marked in use (all when NULL); scratch holds n reals. */
 flowcal_status flowcal_normalize_fit(const flowcal_flow *flow, size_t n,
-                                     flowcal_real *scratch, flowcal_norm *T);
+                                     const uint8_t *use, flowcal_real *scratch,
+                                     flowcal_norm *T);
 void flowcal_normalize_point(const flowcal_norm *T, const flowcal_flow *in,
                              flowcal_real m[2], flowcal_real md[2]);
 /* H with m_pixel -> m' = H m_pixel, for flowcal_cw_transform(). */
@@ -78,12 +80,18 @@ flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
                                flowcal_real kappa2, const flowcal_real m[2],
                                const flowcal_real md[2]);
 
-/* M = sum over samples with use[i] != 0 (all when use is NULL) of u u^T / g2, g2 from
- * weight_cw (or 1 when weight_cw is NULL), streamed: no n x 9 matrix is stored.
- * M is full 9x9, row-major. Returns the number of samples summed. */
+/* Weight of one sample in the normal matrix: 1 without weight_cw, else 1/g2 from cw,
+ * times Tukey's biweight (1 - d^2/c2)^2 of its squared distance d^2 when c2 > 0. */
+flowcal_real flowcal_weight(const flowcal_cw *cw, flowcal_weighting wt,
+                            flowcal_real kappa2, flowcal_real c2, const flowcal_real m[2],
+                            const flowcal_real md[2]);
+
+/* M = sum over samples with bit 0 of use[i] set (all when use is NULL) of weight u u^T
+ * (flowcal_weight), streamed: no n x 9 matrix is stored. M is full 9x9, row-major.
+ * Returns the number of samples with a positive weight. */
 size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *use,
                              const flowcal_norm *T, const flowcal_cw *weight_cw,
-                             flowcal_weighting wt, flowcal_real kappa2,
+                             flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
                              flowcal_real M[81]);
 
 /* ---- jacobi.c: symmetric 9x9 eigen-solve ---- */
@@ -152,12 +160,24 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
 
 /* ---- irls.c: J1 and iteratively reweighted least squares (§7.2, §7.5) ---- */
 
-/* Fits cw (normalised coordinates) to the samples marked in use: J1, then IRLS unless
+/* Fits cw (normalised coordinates) to the samples with bit 0 of use[i] set (all when
+ * use is NULL; other bits are free for the caller): J1, then IRLS unless
  * opt->estimator is FLOWCAL_EST_J1, enforcing eq. (13) after every step. */
 flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *use,
                            const flowcal_norm *T, const flowcal_options *opt,
                            flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
                            uint32_t *iterations);
+
+/* Robust refit from an initial cw (the LMedS fit): IRLS whose weights are the
+ * Sampson weights times Tukey's biweight with c = 4.685 sigma, sigma re-estimated from
+ * the median distance of all samples at every step, so that an outlier the rough
+ * initial fit could not tell apart loses its weight as the fit improves.
+ * scratch: n reals. On return *sigma is the final robust sigma. */
+flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
+                                  const flowcal_norm *T, const flowcal_options *opt,
+                                  flowcal_weighting wt, flowcal_real kappa2,
+                                  flowcal_real *scratch, flowcal_cw *cw,
+                                  flowcal_real *sigma, uint32_t *iterations);
 
 /* ---- calibrate.c: closed-form self-calibration (§5) ---- */
 

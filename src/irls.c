@@ -16,25 +16,21 @@
  */
 static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
                    const flowcal_norm *T, const flowcal_cw *weights, flowcal_weighting wt,
-                   flowcal_real kappa2, const flowcal_real eval[9],
+                   flowcal_real kappa2, flowcal_real c2, const flowcal_real eval[9],
                    const flowcal_real evec[81], flowcal_real e[9])
 {
     flowcal_real g[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, norm2 = 0, k;
     size_t i;
     int j, q;
     for (i = 0; i < n; i++) {
-        flowcal_real m[2], md[2], u[9], r = 0, wgt = 1;
-        if (use != NULL && use[i] == 0) {
+        flowcal_real m[2], md[2], u[9], r = 0, wgt;
+        if (use != NULL && (use[i] & 1u) == 0) {
             continue;
         }
         flowcal_normalize_point(T, &flow[i], m, md);
-        if (weights != NULL && wt != FLOWCAL_W_NONE) {
-            flowcal_real r0, g2;
-            flowcal_residual(weights, wt, kappa2, m, md, &r0, &g2);
-            if (!(g2 > 0)) {
-                continue;
-            }
-            wgt = FLOWCAL_R(1) / g2;
+        wgt = flowcal_weight(weights, wt, kappa2, c2, m, md);
+        if (!(wgt > 0)) {
+            continue;
         }
         flowcal_design_row(m, md, u);
         for (j = 0; j < 9; j++) {
@@ -67,12 +63,12 @@ static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
 
 static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *use,
                            const flowcal_norm *T, const flowcal_cw *weights,
-                           flowcal_weighting wt, flowcal_real kappa2, flowcal_real tol,
-                           flowcal_cw *out)
+                           flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
+                           flowcal_real tol, flowcal_cw *out)
 {
     flowcal_real M[81], eval[9], evec[81];
     flowcal_status st;
-    size_t used = flowcal_normal_matrix(flow, n, use, T, weights, wt, kappa2, M);
+    size_t used = flowcal_normal_matrix(flow, n, use, T, weights, wt, kappa2, c2, M);
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
@@ -93,7 +89,7 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
         for (j = 0; j < 9; j++) {
             e[j] = evec[j];
         }
-        refine(flow, n, use, T, weights, wt, kappa2, eval, evec, e);
+        refine(flow, n, use, T, weights, wt, kappa2, c2, eval, evec, e);
         flowcal_cw_from_vec(e, out);
     }
     return flowcal_enforce(out);
@@ -108,13 +104,13 @@ flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *us
     flowcal_status st;
     uint32_t it = 0;
 
-    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, tol, cw);
+    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, cw);
     if (st == FLOWCAL_OK && opt->estimator != FLOWCAL_EST_J1) {
         for (it = 1; it <= opt->max_iterations; it++) {
             flowcal_real e0[9], e1[9], dot = 0;
             flowcal_cw next;
             int i;
-            st = step(flow, n, use, T, cw, wt, kappa2, tol, &next);
+            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, &next);
             if (st != FLOWCAL_OK) {
                 break;
             }
@@ -135,6 +131,60 @@ flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *us
     }
     if (iterations != NULL) {
         *iterations = it;
+    }
+    return st;
+}
+
+/* 1 - |cos| between two normalised pairs (the eigenvector's sign is arbitrary). */
+static flowcal_real change(const flowcal_cw *a, const flowcal_cw *b)
+{
+    flowcal_real e0[9], e1[9], dot = 0;
+    int i;
+    flowcal_cw_to_vec(a, e0);
+    flowcal_cw_to_vec(b, e1);
+    for (i = 0; i < 9; i++) {
+        dot += e0[i] * e1[i];
+    }
+    return FLOWCAL_R(1) - FLOWCAL_FABS(dot);
+}
+
+flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
+                                  const flowcal_norm *T, const flowcal_options *opt,
+                                  flowcal_weighting wt, flowcal_real kappa2,
+                                  flowcal_real *scratch, flowcal_cw *cw,
+                                  flowcal_real *sigma, uint32_t *iterations)
+{
+    /* 4.685 sigma: Tukey's constant for 95% efficiency at the normal (Beaton and
+     * Tukey 1974). */
+    const flowcal_real ct = FLOWCAL_R(4.685);
+    const flowcal_real sigma_floor = FLOWCAL_SQRT(FLOWCAL_EPS);
+    uint32_t it;
+    flowcal_status st = FLOWCAL_OK;
+    for (it = 1; it <= opt->max_iterations; it++) {
+        flowcal_cw next;
+        flowcal_real sg;
+        size_t i;
+        for (i = 0; i < n; i++) {
+            flowcal_real m[2], md[2];
+            flowcal_normalize_point(T, &flow[i], m, md);
+            scratch[i] = flowcal_distance2(cw, wt, kappa2, m, md);
+        }
+        sg = flowcal_robust_sigma(flowcal_select(scratch, n, n / 2u), n);
+        sg = sg > sigma_floor ? sg : sigma_floor;
+        *sigma = sg;
+        st = step(flow, n, NULL, T, cw, wt, kappa2, ct * ct * sg * sg,
+                  opt->degeneracy_tol, &next);
+        if (st != FLOWCAL_OK) {
+            break;
+        }
+        if (change(cw, &next) <= opt->tolerance) {
+            *cw = next;
+            break;
+        }
+        *cw = next;
+    }
+    if (iterations != NULL) {
+        *iterations = it > opt->max_iterations ? opt->max_iterations : it;
     }
     return st;
 }

@@ -127,6 +127,36 @@ static size_t distances(const flowcal_flow *flow, size_t n, const flowcal_norm *
     return n;
 }
 
+/*
+ * Sigma of the inliers alone: the median over all n samples sits high in the inlier
+ * distribution when many samples are outliers (at 45% outliers, near its 90th
+ * percentile), so sigma from it is too large and its band too wide. Take the samples
+ * within inlier_k of that sigma, and sigma again from their median. d is reordered,
+ * keeping its values.
+ */
+static flowcal_real band_sigma(flowcal_real *d, size_t n, flowcal_real median,
+                               flowcal_real k2, flowcal_real sigma_floor)
+{
+    flowcal_real sg = flowcal_robust_sigma(median, n), thr2;
+    size_t i, j = 0;
+    sg = sg > sigma_floor ? sg : sigma_floor;
+    thr2 = k2 * sg * sg;
+    for (i = 0; i < n; i++) {
+        if (d[i] <= thr2) {
+            flowcal_real t = d[j];
+            d[j++] = d[i];
+            d[i] = t;
+        }
+    }
+    if (j >= FLOWCAL_MIN_POINTS) {
+        flowcal_real s2 = flowcal_robust_sigma(flowcal_select(d, j, j / 2u), j);
+        /* the band cuts the inlier distribution at inlier_k sigma: the median of the
+         * kept part is a little low; for k = 2.5 the loss is under 1% */
+        sg = s2 > sigma_floor ? s2 : sigma_floor;
+    }
+    return sg;
+}
+
 static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
 {
     size_t i, c = 0;
@@ -134,6 +164,73 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
         c += (d[i] <= thr2) ? 1u : 0u;
     }
     return c;
+}
+
+/*
+ * Local optimisation of a new best fit (LO-RANSAC, Chum, Matas and Kittler 2003): a
+ * seven-point fit to noisy flow is rough (its median distance can be ten times the
+ * noise), and a least-squares refit of its whole inlier band is wrecked by the few
+ * outliers such a wide band lets in. So draw random subsets of about LO_SIZE samples
+ * from the band (bit 1 of mask marks the band, bit 0 the subset), fit each (J1 and
+ * two IRLS steps), and keep whichever lowers the LMedS criterion. Subsets are drawn
+ * with integer arithmetic only, so they are the same in both real types.
+ */
+#define LO_ROUNDS 4
+#define LO_SUBSETS 12
+#define LO_SIZE 14u /* two minimal samples: clean more often than larger ones */
+static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                      const flowcal_options *opt, flowcal_weighting wt,
+                      flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
+                      uint32_t *state, size_t half, flowcal_cw *best,
+                      flowcal_real *best_med)
+{
+    const flowcal_real sigma_floor = FLOWCAL_SQRT(FLOWCAL_EPS);
+    flowcal_options lo = *opt;
+    int round, r;
+    size_t i;
+    lo.estimator = (opt->estimator == FLOWCAL_EST_J1) ? FLOWCAL_EST_J1 : opt->estimator;
+    lo.max_iterations = 2u;
+    for (round = 0; round < LO_ROUNDS; round++) {
+        flowcal_real sg = flowcal_robust_sigma(*best_med, n), thr2;
+        uint32_t nb = 0;
+        int improved = 0;
+        sg = sg > sigma_floor ? sg : sigma_floor;
+        thr2 = opt->inlier_k * opt->inlier_k * sg * sg;
+        distances(flow, n, T, best, wt, kappa2, scratch);
+        for (i = 0; i < n; i++) {
+            mask[i] = (scratch[i] <= thr2) ? 2u : 0u;
+            nb += (scratch[i] <= thr2) ? 1u : 0u;
+        }
+        if (nb < 2u * FLOWCAL_MIN_POINTS) {
+            break;
+        }
+        for (r = 0; r <= LO_SUBSETS; r++) {
+            flowcal_cw cand;
+            flowcal_real med;
+            for (i = 0; i < n; i++) {
+                /* subset r = 0 is the whole band; the others keep LO_SIZE/nb of it */
+                uint8_t in = (uint8_t)((mask[i] & 2u) &&
+                                       (r == 0 || below(state, nb) < LO_SIZE));
+                mask[i] = (uint8_t)((mask[i] & 2u) | in);
+            }
+            if (flowcal_fit(flow, n, mask, T, &lo, wt, kappa2, &cand, NULL) != FLOWCAL_OK) {
+                continue;
+            }
+            distances(flow, n, T, &cand, wt, kappa2, scratch);
+            med = flowcal_select(scratch, n, half);
+            if (med < *best_med) {
+                *best_med = med;
+                *best = cand;
+                improved = 1;
+            }
+        }
+        if (!improved) {
+            break;
+        }
+    }
+    for (i = 0; i < n; i++) {
+        mask[i] = 0;
+    }
 }
 
 flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
@@ -175,11 +272,15 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
                 best = med;
                 out->cw = cand[k];
                 found = 1;
+                if (opt->reclassify) {
+                    local_opt(flow, n, T, opt, wt, kappa2, scratch, mask, &state, half,
+                              &out->cw, &best);
+                    distances(flow, n, T, &out->cw, wt, kappa2, scratch);
+                }
                 if (opt->adaptive) {
                     /* Sample count for the outlier share this fit implies. */
-                    flowcal_real sg = flowcal_robust_sigma(med, n), eps;
+                    flowcal_real sg = band_sigma(scratch, n, best, k2, sigma_floor), eps;
                     uint32_t ma;
-                    sg = sg > sigma_floor ? sg : sigma_floor;
                     eps = FLOWCAL_R(1) - (flowcal_real)count_within(scratch, n,
                                                                     k2 * sg * sg) /
                                              (flowcal_real)n;
@@ -194,10 +295,8 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
         return FLOWCAL_ERR_DEGENERATE_DATA; /* no sample fixed a pair */
     }
     out->median = best;
-    out->sigma = flowcal_robust_sigma(best, n);
-    if (out->sigma < sigma_floor) {
-        out->sigma = sigma_floor;
-    }
+    distances(flow, n, T, &out->cw, wt, kappa2, scratch);
+    out->sigma = band_sigma(scratch, n, best, k2, sigma_floor);
     thr2 = k2 * out->sigma * out->sigma;
     distances(flow, n, T, &out->cw, wt, kappa2, scratch);
     for (i = 0; i < n; i++) {

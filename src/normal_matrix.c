@@ -73,9 +73,30 @@ flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
     return r * r / g2;
 }
 
+flowcal_real flowcal_weight(const flowcal_cw *cw, flowcal_weighting wt,
+                            flowcal_real kappa2, flowcal_real c2, const flowcal_real m[2],
+                            const flowcal_real md[2])
+{
+    flowcal_real r, g2, w;
+    if (cw == NULL || wt == FLOWCAL_W_NONE) {
+        return 1;
+    }
+    flowcal_residual(cw, wt, kappa2, m, md, &r, &g2);
+    if (!(g2 > 0)) {
+        return 0; /* the distance is undefined here: no weight to give */
+    }
+    w = FLOWCAL_R(1) / g2;
+    if (c2 > 0) {
+        /* Tukey's biweight on the distance: (1 - d^2/c^2)^2 inside c, 0 outside. */
+        flowcal_real u = r * r / (g2 * c2);
+        w = (u < 1) ? w * (FLOWCAL_R(1) - u) * (FLOWCAL_R(1) - u) : FLOWCAL_R(0);
+    }
+    return w;
+}
+
 size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *use,
                              const flowcal_norm *T, const flowcal_cw *weight_cw,
-                             flowcal_weighting wt, flowcal_real kappa2,
+                             flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
                              flowcal_real M[81])
 {
     size_t i, used = 0;
@@ -84,18 +105,14 @@ size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *
         M[j] = 0;
     }
     for (i = 0; i < n; i++) {
-        flowcal_real m[2], md[2], u[9], wgt = 1;
-        if (use != NULL && use[i] == 0) {
+        flowcal_real m[2], md[2], u[9], wgt;
+        if (use != NULL && (use[i] & 1u) == 0) {
             continue;
         }
         flowcal_normalize_point(T, &flow[i], m, md);
-        if (weight_cw != NULL && wt != FLOWCAL_W_NONE) {
-            flowcal_real r, g2;
-            flowcal_residual(weight_cw, wt, kappa2, m, md, &r, &g2);
-            if (!(g2 > 0)) {
-                continue; /* the distance is undefined here: no weight to give */
-            }
-            wgt = FLOWCAL_R(1) / g2;
+        wgt = flowcal_weight(weight_cw, wt, kappa2, c2, m, md);
+        if (!(wgt > 0)) {
+            continue;
         }
         flowcal_design_row(m, md, u);
         for (j = 0; j < 9; j++) {

@@ -13,26 +13,35 @@ static flowcal_real hyp(flowcal_real a, flowcal_real b)
 }
 
 flowcal_status flowcal_normalize_fit(const flowcal_flow *flow, size_t n,
-                                     flowcal_real *scratch, flowcal_norm *T)
+                                     const uint8_t *use, flowcal_real *scratch,
+                                     flowcal_norm *T)
 {
     flowcal_real sx = 0, sy = 0, sd = 0, sv = 0, inv_n, med;
-    size_t i;
-    if (n == 0) {
+    size_t i, k = 0;
+    for (i = 0; i < n; i++) {
+        if (use == NULL || use[i]) {
+            sx += flow[i].x;
+            sy += flow[i].y;
+            k++;
+        }
+    }
+    if (k == 0) {
         return FLOWCAL_ERR_TOO_FEW_POINTS;
     }
-    inv_n = FLOWCAL_R(1) / (flowcal_real)n;
-    for (i = 0; i < n; i++) {
-        sx += flow[i].x;
-        sy += flow[i].y;
-    }
+    inv_n = FLOWCAL_R(1) / (flowcal_real)k;
     T->mx = sx * inv_n;
     T->my = sy * inv_n;
-    for (i = 0; i < n; i++) {
-        flowcal_real sp = hyp(flow[i].u, flow[i].v);
+    for (i = 0, k = 0; i < n; i++) {
+        flowcal_real sp;
+        if (use != NULL && !use[i]) {
+            continue;
+        }
+        sp = hyp(flow[i].u, flow[i].v);
         sd += hyp(flow[i].x - T->mx, flow[i].y - T->my);
         sv += sp;
-        scratch[i] = sp;
+        scratch[k++] = sp;
     }
+    n = k;
     if (!FLOWCAL_ISFINITE(sd) || !FLOWCAL_ISFINITE(sv)) {
         return FLOWCAL_ERR_NONFINITE; /* finite inputs whose squares overflow */
     }

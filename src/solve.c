@@ -212,7 +212,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     scratch = (flowcal_real *)(void *)((unsigned char *)work + pad);
     mask = (uint8_t *)(void *)(scratch + n);
 
-    st = flowcal_normalize_fit(flow, n, scratch, &T);
+    st = flowcal_normalize_fit(flow, n, NULL, scratch, &T);
     /* In normalised units the velocity noise scales by tau relative to the position
      * noise (mdot' = s tau mdot, m' = s m). */
     kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
@@ -223,6 +223,8 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             st = flowcal_lmeds(flow, n, &T, &opt, wt, kappa2, scratch, mask, &lm);
             samples = lm.samples;
             sigma = lm.sigma;
+            cw = lm.cw;
+
         } else {
             for (i = 0; i < n; i++) {
                 mask[i] = 1u;
@@ -231,6 +233,12 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     }
     if (st == FLOWCAL_OK && count_marked(mask, n) < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_INLIERS;
+    }
+    if (st == FLOWCAL_OK && opt.robust) {
+        /* Normalise again on the inliers alone: the outliers' flow (often the fastest)
+         * should not set the unit of time for the fit. */
+        st = flowcal_normalize_fit(flow, n, mask, scratch, &T);
+        kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
     }
     if (st == FLOWCAL_OK) {
         st = flowcal_fit(flow, n, mask, &T, &opt, wt, kappa2, &cw, &iterations);

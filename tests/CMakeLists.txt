@@ -36,3 +36,9 @@ if(CMAKE_NM)
            ${CMAKE_NM} $<TARGET_FILE:flowcal>)
   set_tests_properties(symbols PROPERTIES LABELS "unit")
 endif()
+
+# The command-line program: exit codes, the JSON line, CSV errors with line numbers.
+if(TARGET flowcal_cli)
+  add_test(NAME cli COMMAND sh ${PROJECT_SOURCE_DIR}/tools/cli_test.sh $<TARGET_FILE:flowcal_cli>)
+  set_tests_properties(cli PROPERTIES LABELS "unit")
+endif()

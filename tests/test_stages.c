@@ -420,7 +420,7 @@ static void test_seven_point_exact(void **state)
         int k, nc, i;
         scene_random(&s, (uint64_t)rep + 1000, 300, 1500, 4);
         scene_flow(&s, 7, fl, NULL, NULL);
-        assert_int_equal(flowcal_normalize_fit(fl, 7, scratch, &T), FLOWCAL_OK);
+        assert_int_equal(flowcal_normalize_fit(fl, 7, NULL, scratch, &T), FLOWCAL_OK);
         for (k = 0; k < 7; k++) {
             flowcal_real m[2], md[2];
             flowcal_normalize_point(&T, &fl[k], m, md);

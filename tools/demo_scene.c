@@ -6,7 +6,6 @@
 #include "demo_scene.h"
 
 #include <math.h>
-#include <stdlib.h>
 
 #define DEMO_TWO_PI 6.283185307179586
 
@@ -36,10 +35,11 @@ static double normal01(uint64_t *state)
 
 void demo_scene_init(demo_scene *s)
 {
-    /* |v| such that translation gives a median flow of a few pixels per frame at
-     * these depths (f |v| / Z ~ 800 * 0.021 / 4 ~ 4 px), comparable to the rotational
-     * flow f |omega| ~ 3 px: neither dominates, so both are observable. */
-    const double speed = getenv("DSPEED") ? atof(getenv("DSPEED")) : 0.02;
+    /* |v| = 0.021 per frame: at depths 2..6 the translational flow (lateral
+     * f |v12| / Z ~ 1.3 px plus the expansion from v3) is comparable to the
+     * rotational flow f |omega| ~ 3 px and the median flow is about 3.5 px/frame,
+     * so neither part dominates and both are observable. */
+    const double speed = 0.02;
     s->f = 800.0;
     s->fdot = 8.0;
     s->cx = 330.0;

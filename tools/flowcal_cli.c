@@ -123,6 +123,15 @@ static int usage_error(const char *cmd, const char *fmt, ...)
     return EXIT_USAGE;
 }
 
+/* A missing (val NULL) or bad option value; returns EXIT_USAGE. */
+static int bad_value(const char *cmd, const char *opt, const char *val, const char *what)
+{
+    if (val == NULL) {
+        return usage_error(cmd, "%s needs a value: %s", opt, what);
+    }
+    return usage_error(cmd, "%s must be %s (got '%s')", opt, what, val);
+}
+
 /* ---- option values ----------------------------------------------------------------- */
 
 /* The whole of s is one finite number. */
@@ -313,12 +322,13 @@ static void json_count(const flowcal_result *r, size_t v)
 
 /*
  * The one JSON line of `flowcal solve`. r == NULL: the library did not run (every
- * number null); r != NULL: counters from r, estimates only when r->status is ok.
- * line > 0 adds "line" (bad CSV).
+ * number null); r != NULL: counters from r, and the estimates when `estimates` is set
+ * (the library may only write them on success). line > 0 adds "line" (bad CSV).
  */
-static void print_json(const char *status, size_t line, const flowcal_result *r)
+static void print_json(const char *status, size_t line, const flowcal_result *r,
+                       int estimates)
 {
-    int est = r != NULL && r->status == FLOWCAL_OK;
+    int est = r != NULL && estimates;
     printf("{\"status\": \"%s\"", status);
     if (line > 0) {
         printf(", \"line\": %zu", line);
@@ -413,7 +423,7 @@ static int cmd_solve(int argc, char **argv)
     void *work = NULL;
     uint8_t *inl = NULL;
     flowcal_real *depth = NULL, *points = NULL;
-    size_t n = 0, n2 = 0, line = 0, ws;
+    size_t text_len = 0, n = 0, line = 0, ws;
     int i, have_pp = 0, only_files = 0, e, rc;
 
     flowcal_options_init(&opt);
@@ -442,9 +452,7 @@ static int cmd_solve(int argc, char **argv)
             opt.reclassify = 0;
         } else if ((m = opt_value(argc, argv, &i, "--pp", &val)) != 0) {
             if (m < 0 || !parse_pp(val, &opt.cx, &opt.cy)) {
-                return usage_error(cmd, "--pp needs CX,CY: two numbers, e.g. --pp 320,240"
-                                   "%s%s%s", m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--pp", val, "two numbers CX,CY, e.g. --pp 320,240");
             }
             have_pp = 1;
         } else if ((m = opt_value(argc, argv, &i, "--points", &val)) != 0 ||
@@ -471,48 +479,36 @@ static int cmd_solve(int argc, char **argv)
             } else if (m > 0 && strcmp(val, "irls-paper") == 0) {
                 opt.estimator = FLOWCAL_EST_IRLS_PAPER;
             } else {
-                return usage_error(cmd, "--estimator must be j1, irls or irls-paper%s%s%s",
-                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--estimator", val, "j1, irls or irls-paper");
             }
         } else if ((m = opt_value(argc, argv, &i, "--seed", &val)) != 0) {
             unsigned long long s;
             if (m < 0 || !parse_uint(val, 0xFFFFFFFFull, &s)) {
-                return usage_error(cmd, "--seed must be an integer in 0..4294967295%s%s%s",
-                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--seed", val, "an integer in 0..4294967295");
             }
             opt.seed = (uint32_t)s;
         } else if ((m = opt_value(argc, argv, &i, "--max-samples", &val)) != 0) {
             unsigned long long s;
             if (m < 0 || !parse_uint(val, 100000ull, &s) || s < 1u) {
-                return usage_error(cmd, "--max-samples must be an integer in 1..100000"
-                                   "%s%s%s", m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--max-samples", val, "an integer in 1..100000");
             }
             opt.max_samples = (uint32_t)s;
         } else if ((m = opt_value(argc, argv, &i, "--outlier-fraction", &val)) != 0) {
             double d = 0;
             if (m < 0 || !parse_double(val, &d) || !(d >= 0 && d <= 0.9)) {
-                return usage_error(cmd, "--outlier-fraction must be a number in [0, 0.9]"
-                                   "%s%s%s", m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--outlier-fraction", val, "a number in [0, 0.9]");
             }
             opt.outlier_fraction = (flowcal_real)d;
         } else if ((m = opt_value(argc, argv, &i, "--confidence", &val)) != 0) {
             double d = 0;
             if (m < 0 || !parse_double(val, &d) || !(d >= 0.5 && d <= 0.9999)) {
-                return usage_error(cmd, "--confidence must be a number in [0.5, 0.9999]"
-                                   "%s%s%s", m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--confidence", val, "a number in [0.5, 0.9999]");
             }
             opt.confidence = (flowcal_real)d;
         } else if ((m = opt_value(argc, argv, &i, "--noise-ratio", &val)) != 0) {
             flowcal_real k = 0;
             if (m < 0 || !parse_real(val, &k) || !(k > 0)) {
-                return usage_error(cmd, "--noise-ratio must be a number > 0%s%s%s",
-                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--noise-ratio", val, "a number > 0");
             }
             opt.noise_ratio = k;
         } else {
@@ -527,32 +523,31 @@ static int cmd_solve(int argc, char **argv)
     }
     name = strcmp(file, "-") == 0 ? "<stdin>" : file;
 
-    e = read_input(file, &text, &n);
+    e = read_input(file, &text, &text_len);
     if (e != 0) {
         fprintf(stderr, "flowcal: %s: %s\n", name, strerror(e));
-        print_json(e == ENOMEM ? "out_of_memory" : "io_error", 0, NULL);
+        print_json(e == ENOMEM ? "out_of_memory" : "io_error", 0, NULL, 0);
         return EXIT_USAGE;
     }
     /* Count and validate first, so the sample buffer is sized exactly. */
-    cst = flowcal_csv_parse(text, n, NULL, 0, &n2, &line, &msg);
+    cst = flowcal_csv_parse(text, text_len, NULL, 0, &n, &line, &msg);
     if (cst == FLOWCAL_CSV_OK) {
-        if (n2 > SIZE_MAX / sizeof *flow ||
-            (flow = (flowcal_flow *)malloc(n2 * sizeof *flow)) == NULL) {
+        if (n > SIZE_MAX / sizeof *flow ||
+            (flow = (flowcal_flow *)malloc(n * sizeof *flow)) == NULL) {
             free(text);
-            fprintf(stderr, "flowcal: %s: out of memory for %zu samples\n", name, n2);
-            print_json("out_of_memory", 0, NULL);
+            fprintf(stderr, "flowcal: %s: out of memory for %zu samples\n", name, n);
+            print_json("out_of_memory", 0, NULL, 0);
             return EXIT_USAGE;
         }
-        cst = flowcal_csv_parse(text, n, flow, n2, &n2, &line, &msg);
+        cst = flowcal_csv_parse(text, text_len, flow, n, &n, &line, &msg);
     }
     free(text);
     if (cst != FLOWCAL_CSV_OK) {
         free(flow);
         fprintf(stderr, "flowcal: %s:%zu: %s\n", name, line, msg != NULL ? msg : "bad CSV");
-        print_json("bad_csv", line > 0 ? line : 1u, NULL);
+        print_json("bad_csv", line > 0 ? line : 1u, NULL, 0);
         return EXIT_USAGE;
     }
-    n = n2;
 
     ws = flowcal_workspace_size(n, &opt);
     work = ws > 0 ? malloc(ws) : NULL;
@@ -567,7 +562,7 @@ static int cmd_solve(int argc, char **argv)
     if (work == NULL || ((points_path != NULL || inliers_path != NULL) && inl == NULL) ||
         (points_path != NULL && (depth == NULL || points == NULL))) {
         fprintf(stderr, "flowcal: %s: out of memory for %zu samples\n", name, n);
-        print_json("out_of_memory", 0, NULL);
+        print_json("out_of_memory", 0, NULL, 0);
         rc = EXIT_USAGE;
         goto out;
     }
@@ -579,19 +574,17 @@ static int cmd_solve(int argc, char **argv)
         !write_points(points_path, n, points, depth, inl)) {
         fprintf(stderr, "flowcal: %s: cannot write: %s\n", points_path, strerror(errno));
         status = "io_error";
-        res.status = FLOWCAL_ERR_BAD_ARG; /* estimates printed as null */
         rc = EXIT_USAGE;
     }
     if (rc == 0 && inliers_path != NULL && !write_inliers(inliers_path, n, inl)) {
         fprintf(stderr, "flowcal: %s: cannot write: %s\n", inliers_path, strerror(errno));
         status = "io_error";
-        res.status = FLOWCAL_ERR_BAD_ARG;
         rc = EXIT_USAGE;
     }
     if (st != FLOWCAL_OK) {
         fprintf(stderr, "flowcal: %s: %s\n", name, status);
     }
-    print_json(status, 0, &res);
+    print_json(status, 0, &res, rc == 0);
 
 out:
     free(points);
@@ -628,7 +621,7 @@ static int write_flow_csv(const char *path, const demo_scene *s, size_t n,
     if (fp == NULL) {
         return 0;
     }
-    fprintf(fp, "# flowcal demo scene: seed %llu, %zu samples, noise %g px, %g outliers\n"
+    fprintf(fp, "# flowcal demo scene: seed %llu, %zu samples, noise %g px, outlier share %g\n"
             "# truth: f %g px, fdot %g px/frame, principal point %g,%g\n"
             "# try: flowcal solve --pp %g,%g FILE\n"
             "x,y,u,v\n",
@@ -643,7 +636,7 @@ static int write_flow_csv(const char *path, const demo_scene *s, size_t n,
     return close_ok(fp);
 }
 
-/* One table row: name, truth, estimate (or "-" when est is 0), error text. */
+/* One table row: name, truth, estimate (or "-" when est is NULL), error text. */
 static void row(FILE *fp, const char *q, double truth, const double *est, const char *err)
 {
     fprintf(fp, "  %-22s %14.6g ", q, truth);
@@ -652,7 +645,7 @@ static void row(FILE *fp, const char *q, double truth, const double *est, const 
     } else {
         fprintf(fp, "%14s", "-");
     }
-    fprintf(fp, "   %s\n", err);
+    fprintf(fp, "%s%s\n", err[0] != '\0' ? "   " : "", err);
 }
 
 static void demo_report(FILE *fp, const demo_scene *s, size_t n, const flowcal_flow *flow,
@@ -667,7 +660,7 @@ static void demo_report(FILE *fp, const demo_scene *s, size_t n, const flowcal_f
     double vn = sqrt(s->v[0] * s->v[0] + s->v[1] * s->v[1] + s->v[2] * s->v[2]);
     double on = sqrt(s->omega[0] * s->omega[0] + s->omega[1] * s->omega[1] +
                      s->omega[2] * s->omega[2]);
-    double e, d2, dot, cr[3], ve[3], vt[3];
+    double e, d2, dot, ratio, cr[3], ve[3], vt[3];
     size_t i, k, n_out = 0, n_in_true = 0, caught = 0, rejected = 0;
     char buf[96];
     int j;
@@ -692,12 +685,12 @@ static void demo_report(FILE *fp, const demo_scene *s, size_t n, const flowcal_f
     buf[0] = '\0';
     e = ok ? (double)r->calib.f : 0;
     if (ok) {
-        sprintf(buf, "%.3g %%", 100.0 * fabs(e - s->f) / s->f);
+        snprintf(buf, sizeof buf, "%.3g %%", 100.0 * fabs(e - s->f) / s->f);
     }
     row(fp, "f (px)", s->f, ok ? &e : NULL, buf);
     e = ok ? (double)r->calib.fdot : 0;
     if (ok) {
-        sprintf(buf, "%.3g %%", 100.0 * fabs(e - s->fdot) / fabs(s->fdot));
+        snprintf(buf, sizeof buf, "%.3g %%", 100.0 * fabs(e - s->fdot) / fabs(s->fdot));
     }
     row(fp, "fdot (px/frame)", s->fdot, ok ? &e : NULL, buf);
     d2 = 0;
@@ -705,7 +698,7 @@ static void demo_report(FILE *fp, const demo_scene *s, size_t n, const flowcal_f
         e = ok ? (double)r->calib.omega[j] : 0;
         d2 += (e - s->omega[j]) * (e - s->omega[j]);
         if (ok) {
-            sprintf(buf, "%+.2e", e - s->omega[j]);
+            snprintf(buf, sizeof buf, "%+.2e", e - s->omega[j]);
         }
         row(fp, om_name[j], s->omega[j], ok ? &e : NULL, buf);
     }
@@ -729,19 +722,32 @@ static void demo_report(FILE *fp, const demo_scene *s, size_t n, const flowcal_f
                     (180.0 / 3.141592653589793));
         /* depth truth in the unit |v| = 1, over samples that are true inliers and that
          * the fit kept */
+        /* The median ratio separates a common scale error (from errors in f, omega
+         * and v_dir) from the per-point scatter. */
+        for (i = 0, k = 0; i < n; i++) {
+            if (!is_out[i] && inl[i]) {
+                tmp[k++] = (double)depth[i] / true_depth[i];
+            }
+        }
+        ratio = median(tmp, k);
         for (i = 0, k = 0; i < n; i++) {
             if (!is_out[i] && inl[i]) {
                 tmp[k++] = fabs((double)depth[i] - true_depth[i]) / true_depth[i];
             }
         }
-        sprintf(buf, "%.3g %% median over %zu", 100.0 * median(tmp, k), k);
+        if (k > 0) {
+            snprintf(buf, sizeof buf, "%.3g %% median over %zu (median est/truth %.3g)",
+                     100.0 * median(tmp, k), k, ratio);
+        } else {
+            snprintf(buf, sizeof buf, "no true inlier was kept");
+        }
         fprintf(fp, "  %-22s %14s %14s   %s\n", "depth (|v| = 1)", "", "", buf);
         for (i = 0; i < n; i++) {
             caught += (is_out[i] && !inl[i]) ? 1u : 0u;
             rejected += (!is_out[i] && !inl[i]) ? 1u : 0u;
         }
-        fprintf(fp, "  %-22s %14zu %14zu   %s\n", "inliers", n_in_true, r->n_inliers, "");
-        sprintf(buf, "%zu good samples rejected", rejected);
+        fprintf(fp, "  %-22s %14zu %14zu\n", "inliers", n_in_true, r->n_inliers);
+        snprintf(buf, sizeof buf, "%zu good samples rejected", rejected);
         fprintf(fp, "  %-22s %14zu %14zu   %s\n", "outliers caught", n_out, caught, buf);
         fprintf(fp, "  %-22s %14s %14.4g   px\n", "sigma", "", (double)r->sigma);
     }
@@ -778,34 +784,26 @@ static int cmd_demo(int argc, char **argv)
         } else if ((m = opt_value(argc, argv, &i, "--seed", &val)) != 0) {
             unsigned long long v;
             if (m < 0 || !parse_uint(val, 0xFFFFFFFFFFFFFFFFull, &v)) {
-                return usage_error(cmd, "--seed must be a non-negative integer%s%s%s",
-                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--seed", val, "a non-negative integer");
             }
             s.seed = (uint64_t)v;
         } else if ((m = opt_value(argc, argv, &i, "--n", &val)) != 0) {
             unsigned long long v;
             /* well beyond any demo, and small enough that no size below overflows */
             if (m < 0 || !parse_uint(val, 100000000ull, &v) || v < 1u) {
-                return usage_error(cmd, "--n must be an integer in 1..100000000%s%s%s",
-                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--n", val, "an integer in 1..100000000");
             }
             n = (size_t)v;
         } else if ((m = opt_value(argc, argv, &i, "--noise", &val)) != 0) {
             double d = 0;
             if (m < 0 || !parse_double(val, &d) || !(d >= 0)) {
-                return usage_error(cmd, "--noise must be a number >= 0 (pixels)%s%s%s",
-                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--noise", val, "a number >= 0 (pixels)");
             }
             s.noise_px = d;
         } else if ((m = opt_value(argc, argv, &i, "--outliers", &val)) != 0) {
             double d = 0;
             if (m < 0 || !parse_double(val, &d) || !(d >= 0 && d <= 1)) {
-                return usage_error(cmd, "--outliers must be a fraction in [0, 1]%s%s%s",
-                                   m < 0 ? "" : " (got '", m < 0 ? "" : val,
-                                   m < 0 ? "" : "')");
+                return bad_value(cmd, "--outliers", val, "a fraction in [0, 1]");
             }
             s.outlier_frac = d;
         } else if ((m = opt_value(argc, argv, &i, "--csv", &val)) != 0) {

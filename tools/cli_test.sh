@@ -1,0 +1,81 @@
+#!/bin/sh
+# cli_test.sh - smoke test of the flowcal program: exit codes, the one-line JSON, the
+# CSV errors with their line numbers, stdin, and the output files.
+#   usage: sh tools/cli_test.sh path/to/flowcal
+# For CTest: add_test(NAME flowcal_cli COMMAND sh ${PROJECT_SOURCE_DIR}/tools/cli_test.sh
+#                     $<TARGET_FILE:flowcal_cli>)
+set -u
+F=${1:?usage: cli_test.sh path/to/flowcal}
+T=$(mktemp -d "${TMPDIR:-/tmp}/flowcal_cli.XXXXXX") || exit 1
+trap 'rm -rf "$T"' EXIT
+fails=0
+
+# check NAME EXPECTED_RC GREP_PATTERN_ON_STDOUT -- COMMAND...
+check() {
+    name=$1 want=$2 pat=$3
+    shift 4
+    "$@" >"$T/out" 2>"$T/err"
+    rc=$?
+    if [ "$rc" -ne "$want" ]; then
+        echo "FAIL $name: exit $rc, expected $want"; cat "$T/err"; fails=$((fails + 1))
+    elif [ -n "$pat" ] && ! grep -q -- "$pat" "$T/out"; then
+        echo "FAIL $name: stdout lacks '$pat'"; cat "$T/out"; fails=$((fails + 1))
+    else
+        echo "ok   $name"
+    fi
+}
+
+# check_json NAME EXPECTED_RC PATTERN FILE [OPTIONS]: exactly one JSON line on stdout
+check_json() {
+    name=$1 want=$2 pat=$3 file=$4
+    shift 4
+    check "$name" "$want" "$pat" -- "$F" solve --pp 330,250 "$@" "$file"
+    if [ "$(wc -l <"$T/out")" -ne 1 ]; then
+        echo "FAIL $name: stdout is not one line"; fails=$((fails + 1))
+    fi
+}
+
+check version 0 "flowcal 0\." -- "$F" --version
+check demo 0 "status: ok" -- "$F" demo
+check demo-csv 0 "status: ok" -- "$F" demo --csv "$T/d.csv"
+check_json solve 0 '"status": "ok"' "$T/d.csv"
+cp "$T/out" "$T/solve.json"
+check stdin 0 '"status": "ok"' -- sh -c "\"$F\" solve --pp 330,250 - <\"$T/d.csv\""
+cmp -s "$T/out" "$T/solve.json" || { echo "FAIL stdin: differs from file"; fails=$((fails + 1)); }
+check_json outputs 0 '"status": "ok"' "$T/d.csv" --points "$T/p.csv" --inliers "$T/i.csv"
+[ "$(wc -l <"$T/p.csv")" -eq 201 ] && [ "$(head -n 1 "$T/p.csv")" = "X,Y,Z,depth,inlier" ] &&
+    [ "$(wc -l <"$T/i.csv")" -eq 201 ] && [ "$(head -n 1 "$T/i.csv")" = "inlier" ] ||
+    { echo "FAIL outputs: bad --points/--inliers files"; fails=$((fails + 1)); }
+for est in j1 irls irls-paper; do
+    check_json "estimator-$est" 0 '"status": "ok"' "$T/d.csv" --estimator "$est"
+done
+
+printf 'x,y,u,v\n1,2,3,4\n5,6,7,8\n# comment\n1,2,abc,4\n' >"$T/bad5.csv"
+check_json bad-number 2 '"status": "bad_csv", "line": 5' "$T/bad5.csv"
+grep -q "bad5.csv:5: " "$T/err" || { echo "FAIL bad-number: stderr"; fails=$((fails + 1)); }
+printf 'x,y,u,v\r\n1,2,3,4\r\n1,2,3\r\n' >"$T/short.csv"
+check_json short-line 2 '"line": 3' "$T/short.csv"
+printf '1,2,3,4,5\n' >"$T/long.csv"
+check_json long-line 2 '"line": 1' "$T/long.csv"
+: >"$T/empty.csv"
+check_json empty 2 '"status": "bad_csv"' "$T/empty.csv"
+printf ' x , y , u , v \n' >"$T/header.csv"
+check_json header-only 2 '"status": "bad_csv"' "$T/header.csv"
+printf '1,2,nan,4\n1,2,3,4\n1,2,3,4\n1,2,3,4\n1,2,3,4\n1,2,3,4\n1,2,3,4\n1,2,3,4\n' >"$T/nan.csv"
+check_json nonfinite 1 '"status": "nonfinite", "f": null' "$T/nan.csv"
+printf '1,2,3,4\n' >"$T/one.csv"
+check_json too-few 1 '"status": "too_few_points"' "$T/one.csv"
+
+check no-pp 2 "" -- "$F" solve "$T/d.csv"
+check bad-confidence 2 "" -- "$F" solve --pp 330,250 --confidence 2 "$T/d.csv"
+check bad-estimator 2 "" -- "$F" solve --pp 330,250 --estimator foo "$T/d.csv"
+check no-file 2 "" -- "$F" solve --pp 330,250
+check bad-command 2 "" -- "$F" frobnicate
+check demo-bad-n 2 "" -- "$F" demo --n 0
+check help 0 "usage" -- "$F" solve --help
+
+if [ "$fails" -ne 0 ]; then
+    echo "$fails check(s) failed"
+    exit 1
+fi
+echo "all checks passed"
