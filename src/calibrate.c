@@ -46,10 +46,11 @@ static flowcal_status formulas(const flowcal_cw *p, flowcal_real tol, int check,
     del3 = (c11 * w[0] * w[0] + FLOWCAL_R(2) * c12 * w[0] * w[1] + c22 * w[1] * w[1]) /
            (w[2] * w12);
     /* Gamma of eq. (17) is |w|^2 (w1 d1 + w2 d2), and w1 d1 + w2 d2 = v1 omega1 +
-     * v2 omega2 up to scale: tested as a cosine between (w1, w2) and (d1, d2), which is
-     * scale-free and also catches omega1 = omega2 = 0. */
+     * v2 omega2 up to scale. Tested against |(w1, w2)| |(d1, d2, d3)|, which in units
+     * of f (d = -omega there) is (v1 omega1 + v2 omega2) / (|v12| |omega|): scale-free,
+     * and small both for omega12 perpendicular to v12 and for omega12 = 0. */
     gs = w[0] * del1 + w[1] * del2;
-    dn = FLOWCAL_SQRT(w12 * (del1 * del1 + del2 * del2));
+    dn = FLOWCAL_SQRT(w12 * (del1 * del1 + del2 * del2 + del3 * del3));
     if (!(dn > 0) || !(FLOWCAL_FABS(gs) > (check ? tol * dn : FLOWCAL_R(0)))) {
         return FLOWCAL_ERR_DEGENERATE_ROTATION;
     }

@@ -4,7 +4,7 @@ if(NOT CMOCKA_INCLUDE_DIR OR NOT CMOCKA_LIBRARY)
   message(FATAL_ERROR "CMocka not found: apt-get install libcmocka-dev (or -DBUILD_TESTING=OFF)")
 endif()
 
-add_library(flowcal_testlib STATIC scene.c truth.c)
+add_library(flowcal_testlib STATIC scene.c truth.c crb.c)
 target_link_libraries(flowcal_testlib PUBLIC flowcal::flowcal)
 target_include_directories(flowcal_testlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${CMOCKA_INCLUDE_DIR} ${PROJECT_SOURCE_DIR}/src)
@@ -23,6 +23,8 @@ endfunction()
 flowcal_test(test_stages)
 flowcal_test(test_pipeline)
 flowcal_test(test_badinput)
+flowcal_test(test_accuracy)
+flowcal_test(test_degenerate)
 
 # The Eigen oracle (tests/oracle/, C++17, header-only Eigen): built when Eigen is found.
 option(FLOWCAL_ORACLE "Build the Eigen oracle harness" ON)

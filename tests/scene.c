@@ -70,6 +70,8 @@ void scene_random(scene *s, uint64_t seed, double fmin, double fmax, double flow
     s->noise_vel = 0;
     s->outlier_frac = 0;
     s->outlier_speed = 4 * flow_px;
+    s->planar = 0;
+    s->collinear = 0;
     s->seed = seed;
 }
 
@@ -81,8 +83,15 @@ void scene_flow(const scene *s, size_t n, flowcal_flow *flow, double *depth,
     size_t i, n_out = (size_t)floor(s->outlier_frac * (double)n + 0.5);
     for (i = 0; i < n; i++) {
         double x = s->width * scene_uniform(&st), y = s->height * scene_uniform(&st);
-        double Z = s->zmin + (s->zmax - s->zmin) * scene_uniform(&st);
-        double X = Z * (x - s->cx) / s->f, Y = Z * (y - s->cy) / s->f;
+        double Z = s->zmin + (s->zmax - s->zmin) * scene_uniform(&st), X, Y;
+        if (s->collinear) {
+            y = 0.5 * x + 60;
+        }
+        if (s->planar) {
+            Z = 1.0 / (0.25 + 0.1 * (x - s->cx) / s->f - 0.05 * (y - s->cy) / s->f);
+        }
+        X = Z * (x - s->cx) / s->f;
+        Y = Z * (y - s->cy) / s->f;
         const double *w = s->omega, *v = s->v;
         /* Xdot = -omega x X - v */
         double Xd = -(w[1] * Z - w[2] * Y) - v[0];

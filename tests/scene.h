@@ -22,6 +22,8 @@ typedef struct scene {
     double noise_vel;        /* px/frame, Gaussian sd on u, v */
     double outlier_frac;     /* share of samples replaced by random flow */
     double outlier_speed;    /* px/frame, scale of outlier flow */
+    int planar;              /* 1: points on the plane 1/Z = 0.25 + 0.1 X/Z - 0.05 Y/Z */
+    int collinear;           /* 1: pixels on the line y = 0.5 x + 60 */
     uint64_t seed;
 } scene;
 
