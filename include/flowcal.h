@@ -65,10 +65,12 @@ typedef double flowcal_real;
 /* 0 is success; every failure is negative and names what to do about it. */
 typedef enum flowcal_status {
     FLOWCAL_OK = 0,
-    FLOWCAL_ERR_BAD_ARG = -1,          /* NULL pointer, or an option out of range */
+    FLOWCAL_ERR_BAD_ARG = -1,          /* NULL pointer, an option out of range, or
+                                          n > 2^32 - 1 (samples are 32-bit indexed) */
     FLOWCAL_ERR_WORKSPACE = -2,        /* workspace smaller than flowcal_workspace_size() */
     FLOWCAL_ERR_TOO_FEW_POINTS = -3,   /* n < FLOWCAL_MIN_POINTS */
-    FLOWCAL_ERR_NONFINITE = -4,        /* NaN or Inf in the flow or the options */
+    FLOWCAL_ERR_NONFINITE = -4,        /* NaN or Inf in the flow or the options, or
+                                          values whose squares overflow the real type */
     FLOWCAL_ERR_DEGENERATE_DATA = -5,  /* the flow fixes no unique (C, W): planar scene,
                                           pure rotation, zero flow, coincident or
                                           collinear points */
@@ -145,7 +147,9 @@ typedef struct flowcal_calibration {
     flowcal_real v_dir[3];   /* direction of translation, unit vector */
 } flowcal_calibration;
 
-/* What flowcal_solve() found. */
+/* What flowcal_solve() found. status, n, samples and iterations are always set;
+ * n_inliers and sigma as soon as the robust step has run (so a failure later in the
+ * pipeline still says how many inliers it had); the estimates only on FLOWCAL_OK. */
 typedef struct flowcal_result {
     flowcal_status status;     /* same as the return value */
     /* pi(C, W) in pixel coordinates (m = [x, y, 1], mdot = [u, v, 0]) with
@@ -157,8 +161,12 @@ typedef struct flowcal_result {
     size_t n;                  /* samples given */
     size_t n_inliers;          /* samples used in the final fit */
     uint32_t samples;          /* LMedS samples drawn (0 without LMedS) */
-    uint32_t iterations;       /* IRLS iterations run */
-    flowcal_real sigma;        /* robust residual scale, pixels (0 without LMedS) */
+    uint32_t iterations;       /* IRLS iterations of the last fit (== max_iterations:
+                                  the cap was reached before the tolerance) */
+    flowcal_real sigma;        /* robust scale of the residual distance (0 without
+                                  LMedS): pixels for the Sampson weighting (and J1);
+                                  the paper's delta of FLOWCAL_EST_IRLS_PAPER mixes
+                                  position and velocity units and is not in pixels */
 } flowcal_result;
 
 /* ---- Workspace -------------------------------------------------------------------- */
@@ -212,7 +220,9 @@ flowcal_status flowcal_calibrate(const flowcal_real C[9], const flowcal_real W[9
                                  flowcal_calibration *calib);
 
 /*
- * Structure by eq. (18): depth and point of every sample, with |v| = 1. Flips
+ * Structure by eq. (18): depth and point of every sample, with |v| = 1 (a sample
+ * whose depth is fixed to worse than the default degeneracy tolerance, one on the line
+ * of translation, gets depth 0). Flips
  * calib->v_dir when that puts more of the samples marked in `use` (NULL: all) in
  * front of the camera, so the depths come out positive (§6). depth and points as in
  * flowcal_solve(); either may be NULL.

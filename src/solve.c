@@ -163,6 +163,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     uint8_t *mask;
     uintptr_t base;
     size_t need, i, pad, n_in;
+    int mask_set = 0;
     uint32_t samples = 0, iterations = 0;
 
     if (result == NULL) {
@@ -231,6 +232,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             }
         }
     }
+    mask_set = (st == FLOWCAL_OK);
     if (st == FLOWCAL_OK && count_marked(mask, n) < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
@@ -269,18 +271,21 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     result->samples = samples;
     result->iterations = iterations;
     result->status = st;
+    if (mask_set) {
+        /* what the robust step found, even when a later stage failed */
+        n_in = count_marked(mask, n);
+        result->n_inliers = n_in;
+        result->sigma = sigma / T.s;
+    }
     if (st != FLOWCAL_OK) {
         return st;
     }
-    n_in = count_marked(mask, n);
     /* pi(C, W) in pixel coordinates: m' = H m and mdot' = tau H mdot. */
     flowcal_normalize_matrix(&T, H);
     flowcal_cw_transform(&cw, H, T.tau, &pix);
     (void)flowcal_cw_normalize(&pix);
     flowcal_cw_to_mat(&pix, result->C, result->W);
     result->calib = calib;
-    result->n_inliers = n_in;
-    result->sigma = sigma / T.s;
     if (inliers != NULL) {
         for (i = 0; i < n; i++) {
             inliers[i] = mask[i];
