@@ -81,7 +81,9 @@ typedef enum flowcal_status {
     FLOWCAL_ERR_NO_REAL_FOCAL = -10,   /* the estimate gives f^2 <= 0 */
     FLOWCAL_ERR_NO_CONVERGENCE = -11,  /* an eigen-solve did not converge */
     FLOWCAL_ERR_TOO_FEW_INLIERS = -12, /* fewer than FLOWCAL_MIN_POINTS inliers left */
-    FLOWCAL_ERR_NO_DEPTH = -13         /* depths of both signs: structure undetermined */
+    FLOWCAL_ERR_NO_DEPTH = -13,        /* no sample has a determinable depth */
+    FLOWCAL_ERR_NO_CONSENSUS = -14     /* no rigid motion explains the flow: the robust
+                                          residual is half the median flow or more */
 } flowcal_status;
 
 /* Name of a status code, e.g. "ok", "degenerate_data"; never NULL. */

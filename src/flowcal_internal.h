@@ -141,6 +141,9 @@ void flowcal_sample7(uint32_t *state, size_t n, uint32_t idx[7]);
 uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap);
 /* k-th smallest of a[0..n-1] (k < n), reordering a; iterative, no recursion. */
 flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k);
+/* Smallest sigma the robust steps use, in normalised units, for the noise ratio^2 in
+ * those units. */
+flowcal_real flowcal_sigma_floor(flowcal_real kappa2);
 /* Robust sigma = 1.4826 (1 + 5 / (n - 7)) sqrt(median), §7.6. */
 flowcal_real flowcal_robust_sigma(flowcal_real median, size_t n);
 

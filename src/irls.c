@@ -157,7 +157,7 @@ flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
     /* 4.685 sigma: Tukey's constant for 95% efficiency at the normal (Beaton and
      * Tukey 1974). */
     const flowcal_real ct = FLOWCAL_R(4.685);
-    const flowcal_real sigma_floor = FLOWCAL_SQRT(FLOWCAL_EPS);
+    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
     uint32_t it;
     flowcal_status st = FLOWCAL_OK;
     for (it = 1; it <= opt->max_iterations; it++) {

@@ -105,6 +105,16 @@ flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k)
     return a[k];
 }
 
+flowcal_real flowcal_sigma_floor(flowcal_real kappa2)
+{
+    /* Data are O(1) in normalised units, so rounding puts sqrt(eps) on positions and,
+     * through the Sampson distance (velocity error counts as error / kappa), sqrt(eps)
+     * / kappa on velocities: the floor is the smaller. Without a floor, exact data put
+     * the inlier threshold at zero. */
+    flowcal_real k = FLOWCAL_SQRT(kappa2);
+    return FLOWCAL_SQRT(FLOWCAL_EPS) / (k > 1 ? k : FLOWCAL_R(1));
+}
+
 flowcal_real flowcal_robust_sigma(flowcal_real median, size_t n)
 {
     /* §7.6; 1.4826 makes the median of |N(0,1)| one, (1 + 5/(n - 7)) corrects for
@@ -184,7 +194,7 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                       uint32_t *state, size_t half, flowcal_cw *best,
                       flowcal_real *best_med)
 {
-    const flowcal_real sigma_floor = FLOWCAL_SQRT(FLOWCAL_EPS);
+    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
     flowcal_options lo = *opt;
     int round, r;
     size_t i;
@@ -240,7 +250,7 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
 {
     /* Rounding floor for sigma in normalised units (data are O(1) there): exact data
      * would otherwise put the threshold at zero and call every point an outlier. */
-    const flowcal_real sigma_floor = FLOWCAL_SQRT(FLOWCAL_EPS);
+    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
     uint32_t state = opt->seed ? opt->seed : 0x9E3779B9u; /* xorshift needs x != 0 */
     uint32_t m_min = flowcal_sample_count(opt->outlier_fraction, opt->confidence,
                                           opt->max_samples);

@@ -22,6 +22,7 @@ const char *flowcal_status_str(flowcal_status status)
     case FLOWCAL_ERR_NO_CONVERGENCE: return "no_convergence";
     case FLOWCAL_ERR_TOO_FEW_INLIERS: return "too_few_inliers";
     case FLOWCAL_ERR_NO_DEPTH: return "no_depth";
+    case FLOWCAL_ERR_NO_CONSENSUS: return "no_consensus";
     default: return "unknown";
     }
 }
@@ -100,7 +101,7 @@ static flowcal_status reclassify(const flowcal_flow *flow, size_t n,
                                  flowcal_real *d, uint8_t *mask, flowcal_cw *cw,
                                  flowcal_real *sigma, uint32_t *iterations)
 {
-    const flowcal_real sigma_floor = FLOWCAL_SQRT(FLOWCAL_EPS);
+    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
     int round;
     for (round = 0; round < 2; round++) {
         size_t i, ni = 0, changed = 0, kept;
@@ -218,6 +219,9 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
      * noise (mdot' = s tau mdot, m' = s m). */
     kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
     wt = (opt.estimator == FLOWCAL_EST_IRLS_PAPER) ? FLOWCAL_W_PAPER : FLOWCAL_W_SAMPSON;
+    if (wt == FLOWCAL_W_PAPER) {
+        kappa2 = 1; /* the paper's delta weighs velocity and position alike here */
+    }
     if (st == FLOWCAL_OK) {
         if (opt.robust) {
             flowcal_lmeds_out lm;
@@ -236,11 +240,19 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK && count_marked(mask, n) < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
+    if (st == FLOWCAL_OK && opt.robust &&
+        sigma * FLOWCAL_SQRT(kappa2) >= FLOWCAL_R(0.5) * FLOWCAL_R(1.41421356237309504880)) {
+        /* The LMedS fit misses by half the median speed (sqrt 2 in these units; the
+         * Sampson distance counts velocity error as velocity / kappa): it explains
+         * nothing, as for a field of random vectors. Saying so beats any number. */
+        st = FLOWCAL_ERR_NO_CONSENSUS;
+    }
     if (st == FLOWCAL_OK && opt.robust) {
         /* Normalise again on the inliers alone: the outliers' flow (often the fastest)
          * should not set the unit of time for the fit. */
         st = flowcal_normalize_fit(flow, n, mask, scratch, &T);
-        kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
+        kappa2 = (wt == FLOWCAL_W_PAPER) ? FLOWCAL_R(1)
+                                          : opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
     }
     if (st == FLOWCAL_OK) {
         st = flowcal_fit(flow, n, mask, &T, &opt, wt, kappa2, &cw, &iterations);

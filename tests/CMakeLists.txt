@@ -25,6 +25,7 @@ flowcal_test(test_pipeline)
 flowcal_test(test_badinput)
 flowcal_test(test_accuracy)
 flowcal_test(test_degenerate)
+flowcal_test(test_catalogue)
 
 # The Eigen oracle (tests/oracle/, C++17, header-only Eigen): built when Eigen is found.
 option(FLOWCAL_ORACLE "Build the Eigen oracle harness" ON)
