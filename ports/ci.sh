@@ -1,28 +1,36 @@
 #!/bin/sh
-# ports/ci.sh - flowcal's own tests on QEMU MPS2, end to end:
-#   Cortex-M4F, FLOWCAL_REAL=float  on mps2-an386
-#   Cortex-M7,  FLOWCAL_REAL=double on mps2-an500
-# For each: configure ports/cortex-m (standalone CMake project) with its toolchain
-# file, build (library with -Werror), run the CTest tests (test_stages, test_pipeline
-# and stack_measure under QEMU; no_soft_double checks the library needs no
-# __aeabi_d*), time them, and print a PASS/FAIL summary. Exit status 0 only if every
-# step of every config passed.
+# ports/ci.sh - flowcal's own tests on QEMU, end to end:
+#   m4f      Cortex-M4F, FLOWCAL_REAL=float  on mps2-an386
+#   m7       Cortex-M7,  FLOWCAL_REAL=double on mps2-an500
+#   compare  ports/compare.sh: host gcc vs mps2-an386 (float), vs mps2-an500
+#            (double) and vs rv32imafc on QEMU virt (float) give the same inlier
+#            masks and LMedS samples and the same calibration to within a tolerance
+#            ("same answers everywhere"; currently bit-identical)
+#   rv32     RV32IMAFC (ilp32f), FLOWCAL_REAL=float, ports/riscv: library built and
+#            sized, no software float in it, test_stages + test_pipeline on QEMU virt
+# For m4f and m7: configure ports/cortex-m (standalone CMake project) with its
+# toolchain file, build (library with -Werror), run the CTest tests (test_stages,
+# test_pipeline, stack_measure and icount_solve under QEMU; no_soft_double checks the
+# library needs no __aeabi_d*), time them. Prints a PASS/FAIL summary; exit status 0
+# only if every step of every config passed.
 #
 #   ports/ci.sh                  # from anywhere in a clone
-#   FLOWCAL_PORT_BUILD=/tmp/x ports/ci.sh    # build dirs /tmp/x-m4f, /tmp/x-m7
-#   FLOWCAL_PORT_CONFIGS="m7" ports/ci.sh    # only one config (m4f, m7)
+#   FLOWCAL_PORT_BUILD=/tmp/x ports/ci.sh    # build dirs /tmp/x-m4f, /tmp/x-m7, ...
+#   FLOWCAL_PORT_CONFIGS="m7" ports/ci.sh    # only some configs (m4f m7 compare rv32)
 #   FLOWCAL_CI_NO_INSTALL=1 ports/ci.sh      # never call apt-get
 #
-# Build dirs default to <repo>/build-port-m4f and build-port-m7 (gitignored: build*/)
-# and are recreated on every run. Missing tools (arm-none-eabi-gcc, newlib,
-# qemu-system-arm, cmake) are installed with apt-get on Debian/Ubuntu.
+# Build dirs default to <repo>/build-port-m4f, -m7, -compare, -rv32 (gitignored:
+# build*/) and are recreated on every run. Missing tools (arm-none-eabi-gcc, newlib,
+# qemu-system-arm, cmake; gcc for compare; gcc-riscv64-unknown-elf,
+# picolibc-riscv64-unknown-elf and qemu-system-misc for rv32) are installed with
+# apt-get on Debian/Ubuntu.
 set -u
 
 here=$(cd "$(dirname "$0")" && pwd)
 repo=$(cd "$here/.." && pwd)
 port="$here/cortex-m"
 build_base=${FLOWCAL_PORT_BUILD:-$repo/build-port}
-configs=${FLOWCAL_PORT_CONFIGS:-m4f m7}
+configs=${FLOWCAL_PORT_CONFIGS:-m4f m7 compare rv32}
 jobs=$(nproc 2>/dev/null || echo 2)
 
 say() { printf '%s\n' "ci.sh: $*"; }
@@ -36,7 +44,23 @@ have_newlib() {
     [ -f "$f" ]
 }
 
+have_picolibc_rv() {
+    command -v riscv64-unknown-elf-gcc >/dev/null 2>&1 || return 1
+    printf '#include <stdio.h>\nint main(void) { return 0; }\n' |
+        riscv64-unknown-elf-gcc -march=rv32imafc -mabi=ilp32f --specs=picolibc.specs \
+            -x c -c - -o /dev/null >/dev/null 2>&1
+}
+wants() { case " $configs " in *" $1 "*) return 0 ;; esac; return 1; }
+
 need=""
+if wants rv32 || wants compare; then
+    command -v riscv64-unknown-elf-gcc >/dev/null 2>&1 || need="$need gcc-riscv64-unknown-elf"
+    have_picolibc_rv || need="$need picolibc-riscv64-unknown-elf"
+    command -v qemu-system-riscv32 >/dev/null 2>&1 || need="$need qemu-system-misc"
+fi
+if wants compare; then
+    command -v gcc >/dev/null 2>&1 || need="$need gcc"
+fi
 command -v arm-none-eabi-gcc >/dev/null 2>&1 || need="$need gcc-arm-none-eabi"
 have_newlib || need="$need libnewlib-arm-none-eabi"
 command -v qemu-system-arm >/dev/null 2>&1 || need="$need qemu-system-arm"
@@ -68,6 +92,11 @@ fi
 say "$(arm-none-eabi-gcc --version | head -n 1)"
 say "$(qemu-system-arm --version | head -n 1)"
 say "$(cmake --version | head -n 1)"
+if wants compare; then say "$(gcc --version | head -n 1) (host)"; fi
+if wants rv32 || wants compare; then
+    say "$(riscv64-unknown-elf-gcc --version | head -n 1)"
+    say "$(qemu-system-riscv32 --version | head -n 1)"
+fi
 
 # ---- build and run -----------------------------------------------------------------
 now() { date +%s.%N 2>/dev/null || date +%s; }
@@ -77,10 +106,65 @@ summary=""
 failed=0
 for cfg in $configs; do
     case $cfg in
+        compare)
+            dir="$build_base-compare"
+            say "=== compare: host vs boards (ports/compare.sh), build dir $dir"
+            rm -rf "$dir"
+            t0=$(now)
+            FLOWCAL_COMPARE_BUILD="$dir" "$here/compare.sh"
+            rc=$?
+            secs=$(elapsed "$t0" "$(now)")
+            if [ $rc -eq 0 ]; then status=PASS; else status=FAIL failed=1; fi
+            summary="$summary
+$status  compare (host gcc vs mps2-an386 float, mps2-an500 double, rv32 float): rc $rc, ${secs}s"
+            continue
+            ;;
+        rv32)
+            dir="$build_base-rv32"
+            log="$dir/ci-build.log"
+            say "=== rv32: FLOWCAL_REAL=float, rv32imafc/ilp32f on qemu-system-riscv32 virt, build dir $dir"
+            rm -rf "$dir" && mkdir -p "$dir" || exit 1
+            status=PASS what=""
+            if ! cmake -S "$here/riscv" -B "$dir" \
+                    --toolchain "$here/riscv/toolchain-rv32imafc.cmake" \
+                    -DFLOWCAL_REAL=float >"$log" 2>&1; then
+                status=FAIL what="configure"
+                cat "$log"
+            elif ! cmake --build "$dir" -j "$jobs" >>"$log" 2>&1; then
+                status=FAIL what="build"
+                cat "$log"
+            else
+                lib="$dir/libflowcal-float.a"
+                riscv64-unknown-elf-size "$lib" | awk 'NR > 1 { t += $1; d += $2; b += $3 }
+                    END { printf "ci.sh: libflowcal-float.a (rv32imafc, -O2 -g): text %d data %d bss %d\n", t, d, b }'
+                riscv64-unknown-elf-size "$lib" | sed 's/^/ci.sh:   /'
+                for t in test_stages test_pipeline; do
+                    riscv64-unknown-elf-size "$dir/$t.elf" | tail -n 1 | awk -v t="$t" \
+                        '{ printf "ci.sh: %s.elf: text %s data %s bss %s\n", t, $1, $2, $3 }'
+                done
+                # no software float/double in the library: the F extension does float
+                soft=$(riscv64-unknown-elf-nm "$lib" | awk '$1 == "U" && $2 ~ /^__[a-z]+[sd]f[0-9a-z]*$/ { print $2 }' | sort -u)
+                if [ -n "$soft" ]; then
+                    status=FAIL what="soft-float calls in the library: $(echo $soft)"
+                else
+                    say "rv32: no __*sf*/__*df* soft-float calls in libflowcal-float.a"
+                fi
+                t0=$(now)
+                ctest --test-dir "$dir" -V --timeout 900
+                rc=$?
+                secs=$(elapsed "$t0" "$(now)")
+                if [ $rc -ne 0 ]; then status=FAIL what="${what:+$what, }ctest rc $rc"; fi
+                what="${what:+$what, }ctest ${secs}s"
+            fi
+            [ $status = PASS ] || failed=1
+            summary="$summary
+$status  rv32 (float, qemu-system-riscv32 virt): $what"
+            continue
+            ;;
         m4f) toolchain=toolchain-cortex-m4f.cmake real=float board=mps2-an386 ;;
         m7) toolchain=toolchain-cortex-m7.cmake real=double board=mps2-an500 ;;
         *)
-            say "unknown config '$cfg' (m4f, m7)"
+            say "unknown config '$cfg' (m4f, m7, compare, rv32)"
             exit 2
             ;;
     esac

@@ -4,6 +4,8 @@
 # 0.1 px noise) for the host and for the QEMU MPS2 boards and compares
 #   host gcc, FLOWCAL_REAL=float   vs  mps2-an386 (Cortex-M4F), float
 #   host gcc, FLOWCAL_REAL=double  vs  mps2-an500 (Cortex-M7),  double
+#   host gcc, FLOWCAL_REAL=float   vs  rv32imafc on QEMU virt, float (if the RISC-V
+#                                      toolchain and qemu-system-riscv32 are there)
 # Must be identical: the first LMedS sample (flowcal_sample7, default seed), and per
 # scene the input hash, status, inlier mask, n_inliers, LMedS samples and IRLS
 # iterations. f, fdot, omega[3], v_dir[3]: within the tolerance below. Exit status 0
@@ -13,34 +15,36 @@
 #   FLOWCAL_COMPARE_BUILD=/tmp/cmp ports/compare.sh
 #   FLOWCAL_COMPARE_CFLAGS="-O2 -ffp-contract=fast" ports/compare.sh   # experiment
 #   FLOWCAL_COMPARE_DEFS="-DDUMP_QUANT_BITS=0" ports/compare.sh        # raw inputs
-#   FLOWCAL_COMPARE_PAIRS="float" ports/compare.sh                      # one pair
+#   FLOWCAL_COMPARE_PAIRS="float" ports/compare.sh        # some pairs: float double rv32
 #
 # Compiler flags (the same for host and target, library and program, all C99):
 # -O2 -ffp-contract=off. GCC already defaults to -ffp-contract=off in ISO C mode
-# (-std=c99, what the project builds with), but says so explicitly here because the
-# comparison depends on it: x86-64 gcc without -march has no FMA at all, while the
-# M4F (VFMA.F32) and the M7 (VFMA.F64) do, so -ffp-contract=fast (GNU C's default)
-# would let the boards fuse a*b+c where the host rounds twice. With contraction off
-# every +,-,*,/,sqrt is one IEEE-754 operation with round-to-nearest on all four
-# builds, so the remaining sources of difference are libm (cbrt, acos, cos, log:
-# glibc vs newlib are not correctly rounded and differ in the last ulp) and the
-# inputs (scene.c uses sin, cos, log in double; results_dump.c quantises the flow to
-# 2^-20 px so the inputs are bit-identical, proved by the in= hash).
+# (-std=c99, what the project builds with: checked, 0 VFMA in the M4F/M7 objects;
+# -std=gnu99 gives 130), but it is explicit here because the comparison depends on
+# it: x86-64 gcc without -march has no FMA at all, while the M4F (VFMA.F32), the M7
+# (VFMA.F64) and rv32imafc (fmadd.s) do, so -ffp-contract=fast (GNU C's default)
+# lets the targets fuse a*b+c where the host rounds twice. With contraction off every
+# +,-,*,/,sqrt is one correctly rounded IEEE-754 operation on all builds, so what can
+# still differ is libm (cbrt, acos, cos, log are not correctly rounded; glibc, newlib
+# and picolibc may differ in the last ulp) and the inputs (scene.c uses sin, cos, log
+# in double; results_dump.c rounds the flow to 2^-20 px so that the inputs are
+# bit-identical, proved by the in= hash).
 #
-# Tolerance, for the 8 reals: |a - b| <= K eps (|a| + |b|) with eps = FLT_EPSILON or
-# DBL_EPSILON of the build's real type, K = FLOWCAL_COMPARE_K (default 1000), and for
-# the vectors omega and v_dir |a| and |b| are the Euclidean norms of the vectors (a
-# component near zero is not held to a relative bound its vector cannot give it).
-# Why 1000 eps: a last-bit difference (eps/2 relative) of a libm result or of one
-# input enters a chain of two 9x9 eigen-solves (LMedS fit, then IRLS), the
-# closed-form calibration (a cubic root, square roots of differences) and a
-# de-normalisation; measured, a 1-ulp perturbation of the double inputs (raw
-# scene.c flow, DUMP_QUANT_BITS=0) moved the outputs by up to ~1e2 eps relative
-# (see ports/cortex-m/ICOUNT.md "compare" for the record), so 1000 eps is that
-# amplification with a factor-10 margin. It is 1.2e-4 relative in float (far below
-# the 1e-2 accuracy the tests ask of f) and 2.2e-13 in double. A larger perturbation
-# (a different inlier set, a different LMedS winner) is not covered by any tolerance
-# and shows up as a mask or count mismatch first.
+# Tolerance, for the 8 reals: |a - b| <= K eps (|a| + |b|), eps = FLT_EPSILON or
+# DBL_EPSILON of the real type, K = FLOWCAL_COMPARE_K (default 1000); for omega and
+# v_dir, |a| and |b| are the Euclidean norms of the vectors (a component near zero is
+# not held to a relative bound its vector cannot give it). Why 1000 eps: a last-bit
+# difference anywhere (a libm result, one input, one fused multiply-add) goes through
+# two 9x9 eigen-solves (LMedS candidate, IRLS), the closed-form calibration (cubic
+# root, square roots of differences) and the de-normalisation, and comes out
+# amplified. Measured on these 12 scenes (2026-12-13, gcc 12.2 / newlib 3.3 /
+# picolibc 1.8): the default build is bit-identical on all three pairs (0 eps); raw
+# scene.c inputs (DUMP_QUANT_BITS=0, double inputs off by a few ulps) up to 127 eps;
+# -ffp-contract=fast up to 124 eps (float) and 13 eps (double); masks, samples and
+# iterations identical in every case. 1000 eps is the worst seen with a margin of 8;
+# it is 1.2e-4 relative in float (the tests ask 1e-2 of f) and 2.2e-13 in double. A
+# larger divergence (another inlier set, another LMedS winner) shows up as a mask or
+# count mismatch, which no tolerance excuses.
 set -u
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -49,7 +53,17 @@ cm="$here/cortex-m"
 out=${FLOWCAL_COMPARE_BUILD:-$repo/build-port-compare}
 cflags=${FLOWCAL_COMPARE_CFLAGS:--O2 -ffp-contract=off}
 defs=${FLOWCAL_COMPARE_DEFS:-}
-pairs=${FLOWCAL_COMPARE_PAIRS:-float double}
+if [ -z "${FLOWCAL_COMPARE_PAIRS:-}" ]; then
+    pairs="float double"
+    if command -v riscv64-unknown-elf-gcc >/dev/null 2>&1 &&
+       command -v qemu-system-riscv32 >/dev/null 2>&1; then
+        pairs="$pairs rv32"
+    else
+        echo "compare.sh: no riscv64-unknown-elf-gcc / qemu-system-riscv32: rv32 pair skipped"
+    fi
+else
+    pairs=$FLOWCAL_COMPARE_PAIRS
+fi
 K=${FLOWCAL_COMPARE_K:-1000}
 
 say() { printf '%s\n' "compare.sh: $*"; }
@@ -73,10 +87,23 @@ build_board() {
         -nostartfiles -L"$cm" -T"$cm/$2.ld" -Wl,--gc-sections -lm
 }
 
+# build_rv32 REAL OUT: RV32IMAFC (ilp32f) with picolibc's semihosting crt0 on QEMU virt
+# (ports/riscv/README.md), 64 KiB stack
+build_rv32() {
+    # shellcheck disable=SC2086
+    riscv64-unknown-elf-gcc -march=rv32imafc -mabi=ilp32f -mcmodel=medany \
+        --specs=picolibc.specs -std=c99 $cflags $warn $defs -ffunction-sections \
+        -fdata-sections -DFLOWCAL_REAL_$1=1 $inc $srcs -o "$2" --oslib=semihost \
+        --crt0=semihost -Wl,--defsym=__flash=0x80000000 -Wl,--defsym=__flash_size=0x400000 \
+        -Wl,--defsym=__ram=0x80400000 -Wl,--defsym=__ram_size=0x400000 \
+        -Wl,--defsym=__stack_size=0x10000 -Wl,--gc-sections -lm
+}
+
 # compare_dumps A B EPS  -> prints a report, exit 0 match / 1 mismatch
 compare_dumps() {
     awk -v K="$K" -v EPS="$3" -v NA="$(basename "$1")" -v NB="$(basename "$2")" '
     function abs(x) { return x < 0 ? -x : x }
+    function hexbyte(h) { return 16 * (index("0123456789abcdef", substr(h, 1, 1)) - 1) + index("0123456789abcdef", substr(h, 2, 1)) - 1 }
     function field(line, key,   n, i, a, kv) {
         n = split(line, a, " ")
         for (i = 1; i <= n; i++) {
@@ -112,9 +139,13 @@ compare_dumps() {
                         # which samples
                         ma = field(a, "mask"); mb = field(b, "mask"); list = ""
                         for (c = 1; c <= length(ma); c += 2) {
-                            if (substr(ma, c, 2) != substr(mb, c, 2)) list = list " byte" (c - 1) / 2
+                            va = hexbyte(substr(ma, c, 2)); vb = hexbyte(substr(mb, c, 2))
+                            for (bit = 0; bit < 8; bit++) {
+                                ia = int(va / 2 ^ bit) % 2; ib = int(vb / 2 ^ bit) % 2
+                                if (ia != ib) list = list " " (4 * (c - 1) + bit) "(" ia "->" ib ")"
+                            }
                         }
-                        printf "    (mask bytes differing:%s; byte j holds samples 8j..8j+7, LSB first)\n", list
+                        printf "    samples whose inlier flag differs (%s -> %s):%s\n", NA, NB, list
                     }
                     bad = 1
                 }
@@ -149,15 +180,26 @@ for real in $pairs; do
                cpu="-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard" ;;
         double) R=DOUBLE board=mps2-an500 cfg=m7 eps=2.220446049250313e-16
                 cpu="-mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard" ;;
-        *) say "unknown pair '$real' (float, double)"; exit 2 ;;
+        rv32) R=FLOAT board=rv32-virt cfg=rv32 eps=1.1920928955078125e-07 ;;
+        *) say "unknown pair '$real' (float, double, rv32)"; exit 2 ;;
     esac
-    h="$out/results-host-$real"
-    t="$out/results-$cfg-$real"
+    h="$out/results-host-$(echo "$R" | tr 'A-Z' 'a-z')"
+    t="$out/results-$cfg-$(echo "$R" | tr 'A-Z' 'a-z')"
     say "=== $real: host ($(${CC:-gcc} -dumpfullversion 2>/dev/null || echo ?), $(uname -m)) vs $board; flags: $cflags $defs"
     if ! build_host "$R" "$h"; then say "host build failed"; exit 2; fi
-    if ! build_board "$cpu" "$board" "$R" "$t.elf"; then say "$board build failed"; exit 2; fi
     if ! "$h" >"$h.txt"; then say "host run failed"; exit 2; fi
-    if ! "$cm/run-qemu.sh" "$board" "$t.elf" >"$t.txt"; then say "$board run failed"; cat "$t.txt"; exit 2; fi
+    if [ "$cfg" = rv32 ]; then
+        if ! build_rv32 "$R" "$t.elf"; then say "$board build failed"; exit 2; fi
+        # picolibc's semihosted stdout arrives on QEMU's stderr
+        if ! "$here/riscv/run-qemu.sh" "$t.elf" >"$t.txt" 2>&1; then
+            say "$board run failed"; cat "$t.txt"; exit 2
+        fi
+    else
+        if ! build_board "$cpu" "$board" "$R" "$t.elf"; then say "$board build failed"; exit 2; fi
+        if ! "$cm/run-qemu.sh" "$board" "$t.elf" >"$t.txt"; then
+            say "$board run failed"; cat "$t.txt"; exit 2
+        fi
+    fi
     if compare_dumps "$h.txt" "$t.txt" "$eps"; then
         say "$real: MATCH (K = $K)"
         summary="$summary

@@ -124,6 +124,17 @@ target_compile_options(stack_measure PRIVATE ${FLOWCAL_PORT_TEST_WARNINGS})
 set_target_properties(stack_measure PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
 set_tests_properties(stack_measure PROPERTIES LABELS "target;${FLOWCAL_BOARD}")
 
+# Instructions per flowcal_solve() and per stage (icount_solve.c), counted with the
+# FPGAIO counter under -icount shift=6 (run-qemu.sh adds it for FLOWCAL_QEMU_ICOUNT).
+# Fails only if the counter does not count instructions or a stage fails; the numbers
+# are in the -V output and in ICOUNT.md (icount.sh).
+flowcal_add_target_test(icount_solve icount_solve.c)
+target_link_libraries(icount_solve PRIVATE flowcal_testlib flowcal)
+target_compile_options(icount_solve PRIVATE ${FLOWCAL_PORT_TEST_WARNINGS})
+set_target_properties(icount_solve PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+set_tests_properties(icount_solve PROPERTIES LABELS "target;${FLOWCAL_BOARD}"
+  ENVIRONMENT "FLOWCAL_QEMU_ICOUNT=6")
+
 # ---- no software double in the library (both builds; on the M4F with float it is the
 # point of FLOWCAL_REAL=float, on the M7 double is in hardware) -----------------------
 find_program(FLOWCAL_ARM_NM NAMES arm-none-eabi-nm REQUIRED)

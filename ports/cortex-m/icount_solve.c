@@ -13,7 +13,9 @@
  *    in solve.c, so its share (two rounds of distances and at most two refits with
  *    flowcal_fit) appears as "solve - sum of stages".
  * 2. flowcal_solve() on scenes 1..ICOUNT_SEEDS: instructions, status, samples,
- *    iterations; min / median / max against the target ICOUNT_TARGET.
+ *    iterations; min / median / max against the target ICOUNT_TARGET; and again with
+ *    opt.reclassify = 0 (no LO-RANSAC local optimisation inside LMedS, no final
+ *    reclassify-and-refit), to show what that option costs.
  *
  * Method: t0 = counter; call; t1 = counter. Under -icount shift=6 one instruction is
  * 64 ns of virtual time and one counter tick 40 ns, so insns = round(ticks * 40 / 64)
@@ -133,7 +135,7 @@ int main(void)
     flowcal_weighting wt;
     flowcal_real kappa2, Hc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     uint32_t a, b, c, e, g, h, i_solve, i_solve_out, t0, iterations = 0, sum;
-    uint32_t tot[ICOUNT_SEEDS];
+    uint32_t tot[ICOUNT_SEEDS], tot_norc[ICOUNT_SEEDS];
     unsigned n_ok = 0;
     uint64_t seed;
     char note[96];
@@ -213,8 +215,8 @@ int main(void)
     printf("| %-44s | %10s | %s |\n", "call", "insns", "note");
     printf("|----------------------------------------------|-----------:|------|\n");
     row("flowcal_normalize_fit (all samples)", a, "");
-    snprintf(note, sizeof note, "%lu samples, %lu per sample", (unsigned long)lm.samples,
-             (unsigned long)(lm.samples ? b / lm.samples : 0u));
+    snprintf(note, sizeof note, "%lu samples, %lu per sample incl. local_opt",
+             (unsigned long)lm.samples, (unsigned long)(lm.samples ? b / lm.samples : 0u));
     row("flowcal_lmeds", b, note);
     row("flowcal_normalize_fit (inliers)", c, "");
     snprintf(note, sizeof note, "%lu iterations (J1 + IRLS)", (unsigned long)iterations);
@@ -225,7 +227,7 @@ int main(void)
     row("sum of the stages", sum, "");
     row("flowcal_solve (inliers; depth, points NULL)", i_solve, "");
     row("solve - sum of stages", i_solve > sum ? i_solve - sum : 0u,
-        "reclassify (2 rounds, refit), checks, glue");
+        "reclassify (distances; refit only if the mask changes), checks");
     row("flowcal_solve (inliers, depth, points)", i_solve_out, "");
 
     /* ---- 1b. the primitives LMedS and the fits are made of, same scene ---- */
@@ -278,8 +280,9 @@ int main(void)
     /* ---- 2. flowcal_solve on several scenes ---- */
     printf("\nflowcal_solve (inliers; depth, points NULL), scenes 1..%lu:\n\n",
            (unsigned long)ICOUNT_SEEDS);
-    printf("| seed | status | samples | iterations | insns |\n");
-    printf("|-----:|--------|--------:|-----------:|------:|\n");
+    printf("| seed | status | samples | iterations | insns | with reclassify = 0: status | "
+           "samples | insns |\n");
+    printf("|-----:|--------|--------:|-----------:|------:|--------|--------:|------:|\n");
     for (seed = 1; seed <= ICOUNT_SEEDS; seed++) {
         make_scene(seed, &s);
         flowcal_options_init(&opt);
@@ -287,17 +290,30 @@ int main(void)
         opt.cy = (flowcal_real)s.cy;
         MEASURE(a, st = flowcal_solve(g_flow, n, &opt, g_work, sizeof g_work, &res, g_inl,
                                       NULL, NULL));
-        printf("| %lu | %s | %lu | %lu | %lu |\n", (unsigned long)seed,
+        printf("| %lu | %s | %lu | %lu | %lu |", (unsigned long)seed,
                flowcal_status_str(st), (unsigned long)res.samples,
                (unsigned long)res.iterations, (unsigned long)a);
-        tot[n_ok++] = a;
+        tot[n_ok] = a;
+        /* without LO-RANSAC in LMedS and without the final reclassify-refit */
+        opt.reclassify = 0;
+        MEASURE(a, st = flowcal_solve(g_flow, n, &opt, g_work, sizeof g_work, &res, g_inl,
+                                      NULL, NULL));
+        printf(" %s | %lu | %lu |\n", flowcal_status_str(st), (unsigned long)res.samples,
+               (unsigned long)a);
+        tot_norc[n_ok++] = a;
     }
     sort_u32(tot, n_ok);
+    sort_u32(tot_norc, n_ok);
     printf("\nicount_solve: flowcal_solve n=%d: min %lu, median %lu, max %lu instructions; "
            "target <= %lu: %s\n",
            ICOUNT_N, (unsigned long)tot[0], (unsigned long)tot[n_ok / 2u],
            (unsigned long)tot[n_ok - 1u], (unsigned long)ICOUNT_TARGET,
            tot[n_ok - 1u] <= ICOUNT_TARGET ? "met" : "NOT met");
+    printf("icount_solve: with reclassify = 0: min %lu, median %lu, max %lu instructions; "
+           "target: %s\n",
+           (unsigned long)tot_norc[0], (unsigned long)tot_norc[n_ok / 2u],
+           (unsigned long)tot_norc[n_ok - 1u],
+           tot_norc[n_ok - 1u] <= ICOUNT_TARGET ? "met" : "NOT met");
     return 0;
 
 stage_failed:
