@@ -171,6 +171,13 @@ flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *us
                            flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
                            uint32_t *iterations);
 
+/* One IRLS step: the pair that minimises the distances weighted by `weights` (J1 when
+ * weights is NULL), eq. (13) enforced. */
+flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                                const flowcal_norm *T, const flowcal_options *opt,
+                                flowcal_weighting wt, flowcal_real kappa2,
+                                const flowcal_cw *weights, flowcal_cw *cw);
+
 /* Robust refit from an initial cw (the LMedS fit): IRLS whose weights are the
  * Sampson weights times Tukey's biweight with c = 4.685 sigma, sigma re-estimated from
  * the median distance of all samples at every step, so that an outlier the rough

@@ -95,6 +95,14 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
     return flowcal_enforce(out);
 }
 
+flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                                const flowcal_norm *T, const flowcal_options *opt,
+                                flowcal_weighting wt, flowcal_real kappa2,
+                                const flowcal_cw *weights, flowcal_cw *cw)
+{
+    return step(flow, n, use, T, weights, wt, kappa2, 0, opt->degeneracy_tol, cw);
+}
+
 flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *use,
                            const flowcal_norm *T, const flowcal_options *opt,
                            flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,

@@ -185,8 +185,11 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
  * two IRLS steps), and keep whichever lowers the LMedS criterion. Subsets are drawn
  * with integer arithmetic only, so they are the same in both real types.
  */
-#define LO_ROUNDS 4
-#define LO_SUBSETS 12
+#ifndef LO_STEP_ONLY
+#define LO_STEP_ONLY 1
+#endif
+#define LO_ROUNDS 3
+#define LO_SUBSETS 6
 #define LO_SIZE 14u /* two minimal samples: clean more often than larger ones */
 static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                       const flowcal_options *opt, flowcal_weighting wt,
@@ -199,7 +202,7 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
     int round, r;
     size_t i;
     lo.estimator = (opt->estimator == FLOWCAL_EST_J1) ? FLOWCAL_EST_J1 : opt->estimator;
-    lo.max_iterations = 2u;
+    lo.max_iterations = 1u;
     for (round = 0; round < LO_ROUNDS; round++) {
         flowcal_real sg = flowcal_robust_sigma(*best_med, n), thr2;
         uint32_t nb = 0;
@@ -223,7 +226,10 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                                        (r == 0 || below(state, nb) < LO_SIZE));
                 mask[i] = (uint8_t)((mask[i] & 2u) | in);
             }
-            if (flowcal_fit(flow, n, mask, T, &lo, wt, kappa2, &cand, NULL) != FLOWCAL_OK) {
+            if (LO_STEP_ONLY ? flowcal_fit_step(flow, n, mask, T, &lo, wt, kappa2, best,
+                                                &cand) != FLOWCAL_OK
+                             : flowcal_fit(flow, n, mask, T, &lo, wt, kappa2, &cand, NULL) !=
+                                   FLOWCAL_OK) {
                 continue;
             }
             distances(flow, n, T, &cand, wt, kappa2, scratch);
