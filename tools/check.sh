@@ -9,7 +9,7 @@ out=${FLOWCAL_CHECK_DIR:-$root/build-check}
 jobs=$(nproc 2>/dev/null || echo 2)
 
 need=""
-for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev pkg-config; do
+for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev pkg-config lcov; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need="$need $pkg"
 done
 if [ -n "$need" ]; then
@@ -44,6 +44,19 @@ for real in double float; do
         -DCMAKE_EXE_LINKER_FLAGS="$san"
 done
 
+# Coverage of src/ by the whole suite (gcov + lcov), printed per file.
+echo "== coverage"
+CC=gcc CXX=g++ cmake -S "$root" -B "$out/coverage" -DCMAKE_BUILD_TYPE=Debug \
+    -DCMAKE_C_FLAGS="--coverage -O0" -DCMAKE_EXE_LINKER_FLAGS=--coverage \
+    -DFLOWCAL_ORACLE=OFF >/dev/null
+cmake --build "$out/coverage" -j "$jobs" >/dev/null
+ctest --test-dir "$out/coverage" -j "$jobs" >/dev/null
+lcov --quiet --capture --directory "$out/coverage" --rc lcov_branch_coverage=1 \
+    --output-file "$out/coverage/all.info"
+lcov --quiet --extract "$out/coverage/all.info" "$root/src/*" --rc lcov_branch_coverage=1 \
+    --output-file "$out/coverage/src.info"
+lcov --list "$out/coverage/src.info" --rc lcov_branch_coverage=1 | sed -n '3,$p'
+
 # The built-in example runs (the README's first command).
 "$out/gcc-double/tools/flowcal" demo
 
@@ -62,6 +75,13 @@ PKG_CONFIG_PATH="$prefix/lib/pkgconfig" cc -std=c99 -Wall -Werror "$out/example.
     $(PKG_CONFIG_PATH="$prefix/lib/pkgconfig" pkg-config --cflags --libs --static flowcal) \
     -o "$out/example-pc"
 "$out/example-pc"
+
+# The real-sequence regression (TUM fr1/desk in ../shared; skips when absent).
+if command -v python3 >/dev/null 2>&1 && [ -f "$root/tools/flow/requirements.txt" ]; then
+    echo "== real data (TUM fr1/desk)"
+    python3 -m pip install -q -r "$root/tools/flow/requirements.txt"
+    FLOWCAL_BIN="$out/gcc-double/tools/flowcal" python3 -m pytest "$root/tests/real" -q
+fi
 
 # Cortex-M under QEMU, when the port's script is present.
 if [ -x "$root/ports/ci.sh" ]; then

@@ -1,0 +1,419 @@
+#!/usr/bin/env python3
+"""Regenerate the TUM fr1/desk evaluation of flowcal: flows, solves, truth, table, plots.
+
+    python3 tools/flow/run_tum.py                      # everything, defaults below
+    python3 tools/flow/run_tum.py --flowcal /tmp/t6/tools/flowcal --no-plots
+
+For every frame k and step s (s = 1, 2, 3 where frames k-s and k+s exist):
+  1. flow at frame k (extract_flow.flow_at: corners, LK +-s frames with the
+     forward-backward check, undistortion to square pixels, three-point derivative
+     on the real time stamps; u, v in px/s), written to WORK/flow_k<K>_s<S>.csv;
+  2. `flowcal solve --pp CX,CY --points --inliers` with the library's defaults
+     (the "primary" configuration), plus the comparison configurations of CONFIGS;
+  3. truth at t_k - 0.010 s (the colour time stamps are ~10 ms late): f = fx,
+     omega and v from the mocap trajectory by +-5 ms central differences
+     (tum_truth.Trajectory.velocity), and a "window-matched" truth, the same
+     three-point derivative as the flow applied to the poses at t_{k-s}, t_k, t_{k+s};
+  4. a check of the conventions and of the tracks: the flow predicted from the truth
+     and the Kinect depth of each tracked point against the measured flow, and the
+     tracked points at frame k+s against their projection by the true poses.
+Outputs: docs/tum_results.md (tables and discussion; the discussion text is kept
+between the markers and only the tables are regenerated), docs/tum_results.json
+(every number; tests/real reads its bounds from the test file, not from here),
+docs/img/*.png.
+
+The flowcal binary: --flowcal PATH, else $FLOWCAL_BIN, else it is built from this
+repository with CMake into /tmp/flowcal-tum-build (target flowcal_cli).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+
+import extract_flow as E  # noqa: E402
+import tum_truth as T  # noqa: E402
+
+DEFAULT_DATA = os.path.join(REPO, "..", "shared", "data", "tum-fr1-desk")
+DEFAULT_CALIB = os.path.join(HERE, "calib", "tum_fr1_rgb.yaml")
+TIME_OFFSET = 0.010   # s: colour time stamps are this much late w.r.t. the mocap clock
+STEPS = (1, 2, 3)
+
+# Configurations of `flowcal solve` evaluated. "default" is the primary one (the
+# library's defaults: IRLS-Sampson after LMedS); the others show what limits it.
+# "kappa" sets --noise-ratio to sigma(u)/sigma(x) = sqrt(2) / (t_{k+s} - t_{k-s}) 1/s,
+# the ratio the three-point difference gives for independent position noise.
+CONFIGS = {
+    "default": [],
+    "no-robust": ["--no-robust"],
+    "kappa": ["KAPPA"],
+    "no-robust+kappa": ["--no-robust", "KAPPA"],
+}
+PRIMARY = "default"
+RS_READOUT = 0.020   # s: Kinect v1 RGB readout that best explains the truth (diagnostics D3)
+
+
+def find_flowcal(path: str | None) -> str:
+    path = path or os.environ.get("FLOWCAL_BIN")
+    if path:
+        if not os.access(path, os.X_OK):
+            raise SystemExit(f"run_tum: flowcal binary not executable: {path}")
+        return path
+    build = os.environ.get("FLOWCAL_TUM_BUILD", "/tmp/flowcal-tum-build")
+    exe = os.path.join(build, "tools", "flowcal")
+    cmds = [["cmake", "-S", REPO, "-B", build, "-DFLOWCAL_ORACLE=OFF",
+             "-DCMAKE_BUILD_TYPE=Release"],
+            ["cmake", "--build", build, "--target", "flowcal_cli", "-j", "2"]]
+    for c in cmds:
+        r = subprocess.run(c, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SystemExit(f"run_tum: {' '.join(c)} failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
+    return exe
+
+
+def library_version() -> str:
+    """HEAD commit of the repository and whether src/ or include/ differ from it."""
+    try:
+        head = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "src", "include"],
+                               capture_output=True, text=True).stdout.strip()
+        return head + (" + uncommitted changes in src/ or include/" if dirty else "")
+    except OSError:
+        return "unknown"
+
+
+def solve(flowcal: str, csv: str, cal, extra, points=None, inliers=None) -> dict:
+    cmd = [flowcal, "solve", "--pp", f"{cal.cx:.6f},{cal.cy:.6f}", *extra]
+    if points:
+        cmd += ["--points", points]
+    if inliers:
+        cmd += ["--inliers", inliers]
+    cmd.append(csv)
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    try:
+        out = json.loads(r.stdout.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        raise RuntimeError(f"flowcal gave no JSON (exit {r.returncode}): {r.stderr}")
+    if (r.returncode == 0) != (out.get("status") == "ok"):
+        raise RuntimeError(f"flowcal exit {r.returncode} with status {out.get('status')}")
+    out["cmd"] = " ".join(cmd)
+    return out
+
+
+def window_truth(traj, times, k, s, off):
+    """omega, v by the flow's own three-point derivative applied to the poses."""
+    tm, t0, tp = times[k - s] - off, times[k] - off, times[k + s] - off
+    a, b, c = E.deriv_weights(tm, t0, tp)
+    (Rm, pm), (R0, p0), (Rp, pp) = traj.pose(tm), traj.pose(t0), traj.pose(tp)
+    rm = T.log_so3(R0.T @ Rm)
+    rp = T.log_so3(R0.T @ Rp)
+    omega = a * rm + c * rp
+    v = R0.T @ (a * pm + b * p0 + c * pp)
+    return omega, v
+
+
+def errors(est: dict, f_true, omega, v):
+    if est.get("status") != "ok":
+        return {}
+    om = np.array(est["omega"])
+    vd = np.array(est["v_dir"])
+    vt = v / np.linalg.norm(v)
+    return {
+        "f_rel": (est["f"] - f_true) / f_true,
+        "omega_rel": float(np.linalg.norm(om - omega) / np.linalg.norm(omega)),
+        "v_deg": float(np.degrees(np.arccos(np.clip(vd @ vt, -1, 1)))),
+    }
+
+
+def depth_files(data):
+    d = os.path.join(data, "depth")
+    names = sorted(f for f in os.listdir(d) if f.endswith(".png"))
+    return np.array([float(os.path.splitext(f)[0]) for f in names]), [os.path.join(d, f) for f in names]
+
+
+def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work="/tmp/flowcal_tum",
+             steps=STEPS, configs=None, offset=TIME_OFFSET, progress=True, rs_readout=0.0):
+    """Runs the whole evaluation; returns a dict (also what goes to the JSON)."""
+    import cv2
+    configs = CONFIGS if configs is None else configs
+    flowcal = find_flowcal(flowcal)
+    os.makedirs(work, exist_ok=True)
+    index = os.path.join(data, "rgb.txt")
+    seq = E.open_index(index, quiet=True) if os.path.isfile(index) else \
+        E.open_folder(os.path.join(data, "rgb"))
+    cal = E.load_calibration(calib)
+    traj = T.Trajectory(os.path.join(data, "groundtruth.txt"))
+    dtimes, dpaths = depth_files(data)
+    jobs = [(k, s) for s in steps for k in range(s, len(seq) - s)]
+    bar = E.Progress(len(jobs), "flows", enabled=progress)
+    rows = []
+    for k, s in jobs:
+        ff = E.flow_at(seq, cal, k, s, rs_readout=rs_readout)
+        csv = os.path.join(work, f"flow_k{k:03d}_s{s}.csv")
+        E.write_csv(ff, csv, cal)
+        span = seq.times[k + s] - seq.times[k - s]
+        kappa = np.sqrt(2) / span
+        f_true = cal.fx
+        om5, v5 = traj.velocity(ff.t - offset, 0.005)
+        omw, vw = window_truth(traj, seq.times, k, s, offset)
+        row = {"k": k, "s": s, "t": ff.t, "detected": ff.detected, "n": len(ff.xy),
+               "dt_frame": float(np.mean(np.diff(seq.times[k - s:k + s + 1]))),
+               "csv": csv, "kappa": kappa, "f_true": f_true,
+               "omega_true": om5.tolist(), "v_true": v5.tolist(),
+               "omega_win": omw.tolist(), "v_win": vw.tolist(),
+               "median_flow_px_s": float(np.median(np.linalg.norm(ff.uv, axis=1))),
+               "median_fb_px": float(np.median(ff.fb)), "solves": {},
+               # how far the true motion is from flowcal's degenerate cases (§5):
+               # v1 w1 + v2 w2 = 0 (cos = 0), v1 = v2 = 0 (lateral = 0), v3 = 0
+               "cos_v12_w12": float((vw[:2] @ omw[:2]) / (np.linalg.norm(vw[:2]) * np.linalg.norm(omw[:2]))),
+               "lateral": float(np.linalg.norm(vw[:2]) / np.linalg.norm(vw))}
+        for name, extra in configs.items():
+            extra = [x for e in extra for x in (["--noise-ratio", f"{kappa:.6g}"] if e == "KAPPA" else [e])]
+            tag = name.replace("+", "_")
+            pts = os.path.join(work, f"points_{tag}_k{k:03d}_s{s}.csv")
+            inl = os.path.join(work, f"inliers_{tag}_k{k:03d}_s{s}.csv")
+            for p in (pts, inl):
+                if os.path.exists(p):
+                    os.remove(p)
+            est = solve(flowcal, csv, cal, extra, pts, inl)
+            est["err"] = errors(est, f_true, om5, v5)
+            est["err_win"] = errors(est, f_true, omw, vw)
+            est["points_csv"], est["inliers_csv"] = pts, inl
+            row["solves"][name] = est
+        # conventions / tracking check against the Kinect depth
+        j = int(np.argmin(np.abs(dtimes - ff.t)))
+        dimg = cv2.imread(dpaths[j], cv2.IMREAD_UNCHANGED)
+        if dimg is None:
+            raise E.FlowError(f"cannot read depth image {dpaths[j]}")
+        Z = T.depth_at(dimg, ff.raw)
+        ok = np.isfinite(Z)
+        dtf = row["dt_frame"]
+        chk = {"n_depth": int(ok.sum()), "depth_dt": float(dtimes[j] - ff.t)}
+        for tag, (om, v) in (("5ms", (om5, v5)), ("win", (omw, vw))):
+            pf = T.predicted_flow(ff.xy[ok], Z[ok], cal.fx, cal.cx, cal.cy, om, v)
+            e = np.linalg.norm(pf - ff.uv[ok], axis=1) * dtf
+            chk[f"flow_err_px_frame_{tag}"] = float(np.median(e))
+            chk[f"flow_err90_px_frame_{tag}"] = float(np.percentile(e, 90))
+        pa, pb = traj.pose(ff.t - offset), traj.pose(seq.times[k + s] - offset)
+        pr = T.project_with_poses(ff.xy[ok], Z[ok], cal.fx, cal.cx, cal.cy, pa, pb)
+        chk["proj_err_px"] = float(np.median(np.linalg.norm(pr - ff.track[k + s][ok], axis=1)))
+        # the same with the signs of omega / v flipped: shows the check can tell
+        for tag, (om, v) in (("neg_omega", (-om5, v5)), ("neg_v", (om5, -v5))):
+            pf = T.predicted_flow(ff.xy[ok], Z[ok], cal.fx, cal.cx, cal.cy, om, v)
+            chk[f"flow_err_px_frame_{tag}"] = float(np.median(np.linalg.norm(pf - ff.uv[ok], axis=1)) * dtf)
+        row["check"] = chk
+        row["_depth"] = Z
+        row["_ff"] = ff
+        rows.append(row)
+        bar.step()
+    bar.close()
+    return {"data": os.path.abspath(data), "calib": os.path.abspath(calib), "flowcal": flowcal,
+            "offset_s": offset, "f_true": cal.fx, "pp": [cal.cx, cal.cy], "rows": rows,
+            "configs": {k: v for k, v in configs.items()}, "primary": PRIMARY,
+            "rs_readout": rs_readout, "library": library_version(),
+            "_seq": seq, "_cal": cal}
+
+
+def summary(res, config):
+    out = {}
+    for s in sorted({r["s"] for r in res["rows"]}) + ["all"]:
+        rs = [r for r in res["rows"] if s == "all" or r["s"] == s]
+        ok = [r["solves"][config] for r in rs if r["solves"][config]["status"] == "ok"]
+        fe = [abs(o["err"]["f_rel"]) for o in ok]
+        oe = [o["err"]["omega_rel"] for o in ok]
+        oew = [o["err_win"]["omega_rel"] for o in ok]
+        ve = [o["err"]["v_deg"] for o in ok]
+        vew = [o["err_win"]["v_deg"] for o in ok]
+        med = lambda a: float(np.median(a)) if a else None  # noqa: E731
+        out[str(s)] = {"frames": len(rs), "ok": len(ok), "median_abs_f_rel": med(fe),
+                       "median_omega_rel": med(oe), "median_omega_rel_win": med(oew),
+                       "median_v_deg": med(ve), "median_v_deg_win": med(vew),
+                       "median_sigma_px": med([o["sigma_px"] for o in ok if o["sigma_px"]])}
+    return out
+
+
+# ---- report ------------------------------------------------------------------------
+
+def _fmt(x, spec):
+    return "—" if x is None else format(x, spec)
+
+
+def _pct(x, spec=".1f"):
+    return "—" if x is None else format(x * 100, spec) + "%"
+
+
+def tables_md(res, per_frame=None, check=True) -> str:
+    """Summary over every configuration, per-frame tables for per_frame (default all)."""
+    L = []
+    rs = res.get("rs_readout", 0.0)
+    L.append(f"Flows {'with the rolling-shutter correction, readout %g s' % rs if rs else 'without rolling-shutter correction'}. ")
+    L.append(f"Generated by `python3 tools/flow/run_tum.py` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. "
+             f"Truth at t − {res['offset_s'] * 1000:.0f} ms; f_true = fx = {res['f_true']:.3f} px; "
+             f"`--pp {res['pp'][0]:.6f},{res['pp'][1]:.6f}`; flow in px/s, so ω is in rad/s. "
+             f"Library: {res.get('library', 'unknown')}; binary `{res['flowcal']}`.\n")
+    L.append("### Summary per configuration (medians over the frames with status ok)\n")
+    L.append("| config | s | ok / frames | \\|f err\\| | ω err (±5 ms) | ω err (window) | v angle ° (±5 ms) | v angle ° (window) | σ (px) |")
+    L.append("|---|---|---|---|---|---|---|---|---|")
+    for c in res["configs"]:
+        sm = summary(res, c)
+        for s, d in sm.items():
+            L.append(f"| {c} | {s} | {d['ok']} / {d['frames']} | {_pct(d['median_abs_f_rel'])} | "
+                     f"{_pct(d['median_omega_rel'], '.0f')} | "
+                     f"{_pct(d['median_omega_rel_win'], '.0f')} | "
+                     f"{_fmt(d['median_v_deg'], '.0f')} | {_fmt(d['median_v_deg_win'], '.0f')} | "
+                     f"{_fmt(d['median_sigma_px'], '.2f')} |")
+    L.append("")
+    for c in (per_frame or res["configs"]):
+        L.append(f"### Per frame, configuration `{c}`"
+                 + (" (primary: the library's defaults)" if c == res["primary"] else "")
+                 + "\n")
+        L.append("| k | s | t − t₀ (ms) | status | n | inliers | σ (px) | f (px) | f err | ḟ (px/s) | "
+                 "ω est (rad/s) | ω true (rad/s) | ω err | ω err win | v angle | v angle win | cos(v₁₂, ω₁₂) | \\|v₁₂\\|/\\|v\\| |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        t0 = res["rows"][0]["t"] - res["rows"][0]["k"] * res["rows"][0]["dt_frame"]
+        for r in res["rows"]:
+            o = r["solves"][c]
+            e, ew = o["err"], o["err_win"]
+            om_true = "(" + ", ".join(f"{x:.2f}" for x in r["omega_true"]) + ")"
+            if o["status"] == "ok":
+                om_est = "(" + ", ".join(f"{x:.2f}" for x in o["omega"]) + ")"
+                L.append(f"| {r['k']} | {r['s']} | {(r['t'] - t0) * 1000:.0f} | ok | {o['n']} | {o['n_inliers']} | "
+                         f"{_fmt(o['sigma_px'] or None, '.2f')} | {o['f']:.1f} | {e['f_rel'] * 100:+.1f}% | {o['fdot']:.0f} | "
+                         f"{om_est} | {om_true} | {e['omega_rel'] * 100:.0f}% | {ew['omega_rel'] * 100:.0f}% | "
+                         f"{e['v_deg']:.0f}° | {ew['v_deg']:.0f}° | {r['cos_v12_w12']:.2f} | {r['lateral']:.2f} |")
+            else:
+                L.append(f"| {r['k']} | {r['s']} | {(r['t'] - t0) * 1000:.0f} | **{o['status']}** | {o['n']} | "
+                         f"{o['n_inliers']} | — | — | — | — | — | {om_true} | — | — | — | — | {r['cos_v12_w12']:.2f} | {r['lateral']:.2f} |")
+        L.append("")
+    if not check:
+        return "\n".join(L)
+    L.append("### Check of the truth's conventions against the Kinect depth\n")
+    L.append("Median over the tracked points with a valid depth of |flow predicted from (ω, v, f, depth) − "
+             "measured flow|, in px per frame; `proj` is the median distance between the point tracked "
+             "to frame k+s and the point projected there with the two true poses and its depth. The "
+             "`−ω`, `−v` columns are the same prediction with a sign flipped (a wrong convention would "
+             "look like these).\n")
+    L.append("| k | s | points with depth | median flow (px/frame) | err ±5 ms truth | 90th pct | err window truth | 90th pct | proj (px) | err with −ω | err with −v |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in res["rows"]:
+        ch = r["check"]
+        L.append(f"| {r['k']} | {r['s']} | {ch['n_depth']} | {r['median_flow_px_s'] * r['dt_frame']:.1f} | "
+                 f"{ch['flow_err_px_frame_5ms']:.2f} | {ch['flow_err90_px_frame_5ms']:.2f} | "
+                 f"{ch['flow_err_px_frame_win']:.2f} | {ch['flow_err90_px_frame_win']:.2f} | {ch['proj_err_px']:.2f} | "
+                 f"{ch['flow_err_px_frame_neg_omega']:.1f} | {ch['flow_err_px_frame_neg_v']:.1f} |")
+    L.append("")
+    return "\n".join(L)
+
+
+def _replace_section(text, name, body):
+    b, e = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    if b in text and e in text:
+        i, j = text.index(b), text.index(e)
+        return text[:i + len(b)] + "\n" + body + "\n" + text[j:]
+    return text + f"\n{b}\n{body}\n{e}\n"
+
+
+def write_md(res, path, res_rs=None):
+    """Regenerates the marked sections of the results page; the prose around them is kept."""
+    text = open(path).read() if os.path.isfile(path) else "# flowcal on TUM RGB-D fr1/desk\n"
+    text = _replace_section(text, "tables", tables_md(res, [PRIMARY, "no-robust"]))
+    if res_rs is not None:
+        text = _replace_section(text, "tables-rs", tables_md(res_rs, [PRIMARY, "no-robust"], check=False))
+    if "diagnostics" in res:
+        import diagnostics
+        dg = res["diagnostics"]
+        body = diagnostics.markdown(dg, res["f_true"])
+        if "subsets_plain" in dg:
+            body += "\n" + diagnostics.subsets_markdown(dg["subsets_plain"], res["f_true"], "plain flow")
+        if "subsets_rs" in dg and res_rs is not None:
+            body += "\n" + diagnostics.subsets_markdown(
+                dg["subsets_rs"], res["f_true"],
+                f"rolling-shutter corrected flow, {res_rs['rs_readout'] * 1000:.0f} ms")
+        text = _replace_section(text, "diagnostics", body)
+    with open(path, "w") as fh:
+        fh.write(text)
+
+
+def to_json(res):
+    def clean(o):
+        if isinstance(o, dict):
+            return {k: clean(v) for k, v in o.items() if not k.startswith("_")}
+        if isinstance(o, (list, tuple)):
+            return [clean(v) for v in o]
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        return o
+    return clean(res)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__)
+    ap.add_argument("--data", default=DEFAULT_DATA, help="TUM folder (default ../shared/data/tum-fr1-desk)")
+    ap.add_argument("--calib", default=DEFAULT_CALIB)
+    ap.add_argument("--flowcal", help="flowcal binary (default $FLOWCAL_BIN or a fresh build)")
+    ap.add_argument("--work", default="/tmp/flowcal_tum", help="flows, points, inliers (default %(default)s)")
+    ap.add_argument("--docs", default=os.path.join(REPO, "docs"), help="results page and img/ (default docs/)")
+    ap.add_argument("--steps", default="1,2,3")
+    ap.add_argument("--rolling-shutter", type=float, default=RS_READOUT, metavar="T",
+                    help="second evaluation with the flow referred to the mid-row instant for "
+                         "a readout time T s (extract_flow.py --rolling-shutter); default "
+                         "%(default)s (from diagnostics D3); 0 = skip it")
+    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--no-diagnostics", action="store_true",
+                    help="skip the experiments on what limits the accuracy (diagnostics.py)")
+    ap.add_argument("--quiet", "-q", action="store_true")
+    a = ap.parse_args(argv)
+    if not os.path.isdir(a.data):
+        raise SystemExit(f"run_tum: data folder not found: {a.data}")
+    steps = tuple(int(x) for x in a.steps.split(","))
+    try:
+        res = evaluate(a.data, a.calib, a.flowcal, a.work, steps, progress=not a.quiet)
+        res_rs = None
+        if a.rolling_shutter:
+            res_rs = evaluate(a.data, a.calib, res["flowcal"], os.path.join(a.work, "rs"), steps,
+                              progress=not a.quiet, rs_readout=a.rolling_shutter)
+    except E.FlowError as e:
+        raise SystemExit(f"run_tum: {e}")
+    os.makedirs(a.docs, exist_ok=True)
+    if not a.no_diagnostics:
+        import diagnostics
+        res["diagnostics"] = diagnostics.run(res, sys.modules[__name__], a.work)
+        for tag, rr in (("plain", res), ("rs", res_rs)):
+            if rr is not None:
+                res["diagnostics"][f"subsets_{tag}"] = diagnostics.subsets(
+                    rr, sys.modules[__name__], a.work)
+    if not a.no_plots:
+        import plots
+        plots.make_all(res, os.path.join(a.docs, "img"), res_rs)
+    write_md(res, os.path.join(a.docs, "tum_results.md"), res_rs)
+    with open(os.path.join(a.docs, "tum_results.json"), "w") as fh:
+        json.dump({"plain": to_json(res), "rolling_shutter": to_json(res_rs) if res_rs else None},
+                  fh, indent=1)
+    for tag, rr in (("plain", res), (f"rs {a.rolling_shutter:g} s", res_rs)):
+        if rr is None:
+            continue
+        for c in rr["configs"]:
+            d = summary(rr, c)["all"]
+            print(f"{tag:10s} {c:18s} ok {d['ok']}/{d['frames']}  median |f err| "
+                  f"{_fmt(d['median_abs_f_rel'] and d['median_abs_f_rel'] * 100, '.1f')}%")
+    print(f"wrote {os.path.join(a.docs, 'tum_results.md')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
