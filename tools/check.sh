@@ -50,7 +50,8 @@ CC=gcc CXX=g++ cmake -S "$root" -B "$out/coverage" -DCMAKE_BUILD_TYPE=Debug \
     -DCMAKE_C_FLAGS="--coverage -O0" -DCMAKE_EXE_LINKER_FLAGS=--coverage \
     -DFLOWCAL_ORACLE=OFF >/dev/null
 cmake --build "$out/coverage" -j "$jobs" >/dev/null
-ctest --test-dir "$out/coverage" -j "$jobs" >/dev/null
+# (gcov adds its own counters in .bss: the symbol check does not apply here)
+ctest --test-dir "$out/coverage" -j "$jobs" -E symbols >/dev/null
 lcov --quiet --capture --directory "$out/coverage" --rc lcov_branch_coverage=1 \
     --output-file "$out/coverage/all.info"
 lcov --quiet --extract "$out/coverage/all.info" "$root/src/*" --rc lcov_branch_coverage=1 \
