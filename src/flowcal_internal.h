@@ -178,16 +178,15 @@ flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_
                                 flowcal_weighting wt, flowcal_real kappa2,
                                 const flowcal_cw *weights, flowcal_cw *cw);
 
-/* Robust refit from an initial cw (the LMedS fit): IRLS whose weights are the
- * Sampson weights times Tukey's biweight with c = 4.685 sigma, sigma re-estimated from
- * the median distance of all samples at every step, so that an outlier the rough
- * initial fit could not tell apart loses its weight as the fit improves.
- * scratch: n reals. On return *sigma is the final robust sigma. */
+/* Robust refit from an initial cw (the refit on the LMedS inliers): IRLS over all n
+ * samples whose weights are the Sampson weights times Tukey's biweight with c = 5.5
+ * sigma, sigma fixed (the inliers' robust sigma), so that a sample at the edge of the
+ * band neither counts fully nor flips the fit in or out. A redescending M-step with
+ * the scale fixed from a high-breakdown start, as in Yohai's MM-estimator (1987). */
 flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
                                   const flowcal_norm *T, const flowcal_options *opt,
                                   flowcal_weighting wt, flowcal_real kappa2,
-                                  flowcal_real *scratch, flowcal_cw *cw,
-                                  flowcal_real *sigma, uint32_t *iterations);
+                                  flowcal_real sigma, flowcal_cw *cw, uint32_t *iterations);
 
 /* ---- calibrate.c: closed-form self-calibration (§5) ---- */
 

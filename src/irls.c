@@ -159,29 +159,18 @@ static flowcal_real change(const flowcal_cw *a, const flowcal_cw *b)
 flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
                                   const flowcal_norm *T, const flowcal_options *opt,
                                   flowcal_weighting wt, flowcal_real kappa2,
-                                  flowcal_real *scratch, flowcal_cw *cw,
-                                  flowcal_real *sigma, uint32_t *iterations)
+                                  flowcal_real sigma, flowcal_cw *cw, uint32_t *iterations)
 {
-    /* 4.685 sigma: Tukey's constant for 95% efficiency at the normal (Beaton and
-     * Tukey 1974). */
-    const flowcal_real ct = FLOWCAL_R(4.685);
-    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
+    /* 5.5 sigma: Tukey's biweight at 97.3% efficiency at the normal (4.685, the usual
+     * 95%, costs 2.5% RMS focal error without outliers: the gross outliers are gone
+     * by now, the weight only has to tame the few at the edge of the band). */
+    const flowcal_real ct = FLOWCAL_R(5.5);
+    flowcal_real c2 = ct * ct * sigma * sigma;
     uint32_t it;
     flowcal_status st = FLOWCAL_OK;
     for (it = 1; it <= opt->max_iterations; it++) {
         flowcal_cw next;
-        flowcal_real sg;
-        size_t i;
-        for (i = 0; i < n; i++) {
-            flowcal_real m[2], md[2];
-            flowcal_normalize_point(T, &flow[i], m, md);
-            scratch[i] = flowcal_distance2(cw, wt, kappa2, m, md);
-        }
-        sg = flowcal_robust_sigma(flowcal_select(scratch, n, n / 2u), n);
-        sg = sg > sigma_floor ? sg : sigma_floor;
-        *sigma = sg;
-        st = step(flow, n, NULL, T, cw, wt, kappa2, ct * ct * sg * sg,
-                  opt->degeneracy_tol, &next);
+        st = step(flow, n, NULL, T, cw, wt, kappa2, c2, opt->degeneracy_tol, &next);
         if (st != FLOWCAL_OK) {
             break;
         }

@@ -184,11 +184,23 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
  * from the band (bit 1 of mask marks the band, bit 0 the subset), fit each (J1 and
  * two IRLS steps), and keep whichever lowers the LMedS criterion. Subsets are drawn
  * with integer arithmetic only, so they are the same in both real types.
+ *
+ * Three things keep LO from stalling half-way when many samples are outliers (at 45%
+ * it used to stop at a band of ~80 inliers and ~20 outliers, whose inflated band then
+ * told the adaptive count to stop after ~50 samples):
+ *  - the band's sigma comes from band_sigma(), not from the h-th distance: at 45%
+ *    outliers that order statistic sits near the 96th percentile of the inliers, so
+ *    sigma from it is ~3x too large and lets in every outlier within ~7 true sigma;
+ *  - subset r = 1 is the inner half of the band (within 0.6745 sigma, bit 2 of mask):
+ *    the points nearest a rough fit are far cleaner than the band as a whole (a
+ *    concentration step, cf. the C-step of FAST-LTS, Rousseeuw and Van Driessen 2006);
+ *  - up to LO_ROUNDS rounds, stopping at the first that does not improve, so extra
+ *    rounds are spent only while LO is still moving (a rough start needs 4 to 7).
  */
 #ifndef LO_STEP_ONLY
 #define LO_STEP_ONLY 1
 #endif
-#define LO_ROUNDS 3
+#define LO_ROUNDS 8
 #define LO_SUBSETS 6
 #define LO_SIZE 14u /* two minimal samples: clean more often than larger ones */
 static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
@@ -204,14 +216,18 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
     lo.estimator = (opt->estimator == FLOWCAL_EST_J1) ? FLOWCAL_EST_J1 : opt->estimator;
     lo.max_iterations = 1u;
     for (round = 0; round < LO_ROUNDS; round++) {
-        flowcal_real sg = flowcal_robust_sigma(*best_med, n), thr2;
+        flowcal_real sg, thr2, k2 = opt->inlier_k * opt->inlier_k;
         uint32_t nb = 0;
         int improved = 0;
-        sg = sg > sigma_floor ? sg : sigma_floor;
-        thr2 = opt->inlier_k * opt->inlier_k * sg * sg;
+        distances(flow, n, T, best, wt, kappa2, scratch);
+        sg = band_sigma(scratch, n, *best_med, k2, sigma_floor); /* reorders scratch */
+        thr2 = k2 * sg * sg;
         distances(flow, n, T, best, wt, kappa2, scratch);
         for (i = 0; i < n; i++) {
-            mask[i] = (scratch[i] <= thr2) ? 2u : 0u;
+            /* bit 1: the band; bit 2: its inner half, distance <= 0.6745 sigma (the
+             * median of |N(0, sigma^2)|; scratch holds squares, 0.6745^2 = 0.455) */
+            mask[i] = (uint8_t)(((scratch[i] <= thr2) ? 2u : 0u) |
+                                ((scratch[i] <= FLOWCAL_R(0.455) * sg * sg) ? 4u : 0u));
             nb += (scratch[i] <= thr2) ? 1u : 0u;
         }
         if (nb < 2u * FLOWCAL_MIN_POINTS) {
@@ -221,10 +237,12 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
             flowcal_cw cand;
             flowcal_real med;
             for (i = 0; i < n; i++) {
-                /* subset r = 0 is the whole band; the others keep LO_SIZE/nb of it */
-                uint8_t in = (uint8_t)((mask[i] & 2u) &&
-                                       (r == 0 || below(state, nb) < LO_SIZE));
-                mask[i] = (uint8_t)((mask[i] & 2u) | in);
+                /* subset r = 0 is the whole band, r = 1 its inner half; the others
+                 * keep LO_SIZE/nb of it */
+                uint8_t in = (uint8_t)((r == 1) ? ((mask[i] & 4u) != 0u)
+                                                : ((mask[i] & 2u) &&
+                                                   (r == 0 || below(state, nb) < LO_SIZE)));
+                mask[i] = (uint8_t)((mask[i] & 6u) | in);
             }
             if (LO_STEP_ONLY ? flowcal_fit_step(flow, n, mask, T, &lo, wt, kappa2, best,
                                                 &cand) != FLOWCAL_OK

@@ -148,6 +148,43 @@ static flowcal_status reclassify(const flowcal_flow *flow, size_t n,
     return FLOWCAL_OK;
 }
 
+/*
+ * Final Tukey-weighted IRLS over all samples from the reclassified fit, with the
+ * inliers' sigma held fixed, then the mask again at inlier_k sigma. Hard 0/1 weights
+ * let a few samples near the band's edge decide the fit, and in weakly conditioned
+ * scenes f moves a long way with them (the 25% and 45% outlier cases; true inliers
+ * rejected at 2.5 sigma, outliers kept at 2 sigma). A refinement only: on failure, or
+ * if it would starve the mask, the reclassified fit and mask stand.
+ */
+static void tukey_refine(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                         const flowcal_options *opt, flowcal_weighting wt,
+                         flowcal_real kappa2, flowcal_real sigma, uint8_t *mask,
+                         flowcal_cw *cw, uint32_t *iterations)
+{
+    flowcal_cw next = *cw;
+    flowcal_real thr2 = opt->inlier_k * opt->inlier_k * sigma * sigma;
+    uint32_t it = 0;
+    size_t i, kept = 0;
+    if (flowcal_fit_robust(flow, n, T, opt, wt, kappa2, sigma, &next, &it) != FLOWCAL_OK) {
+        return;
+    }
+    for (i = 0; i < n; i++) {
+        flowcal_real m[2], md[2];
+        flowcal_normalize_point(T, &flow[i], m, md);
+        kept += (flowcal_distance2(&next, wt, kappa2, m, md) <= thr2) ? 1u : 0u;
+    }
+    if (kept < FLOWCAL_MIN_POINTS) {
+        return;
+    }
+    for (i = 0; i < n; i++) {
+        flowcal_real m[2], md[2];
+        flowcal_normalize_point(T, &flow[i], m, md);
+        mask[i] = (flowcal_distance2(&next, wt, kappa2, m, md) <= thr2) ? 1u : 0u;
+    }
+    *cw = next;
+    *iterations += it;
+}
+
 flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              const flowcal_options *opt_in, void *work, size_t work_size,
                              flowcal_result *result, uint8_t *inliers,
@@ -260,6 +297,9 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK && opt.robust && opt.reclassify) {
         st = reclassify(flow, n, &T, &opt, wt, kappa2, scratch, mask, &cw, &sigma,
                         &iterations);
+    }
+    if (st == FLOWCAL_OK && opt.robust && opt.reclassify) {
+        tukey_refine(flow, n, &T, &opt, wt, kappa2, sigma, mask, &cw, &iterations);
     }
     if (st == FLOWCAL_OK) {
         /* Calibrate with the principal point at the origin but keep the normalised

@@ -128,10 +128,9 @@ static void test_robust_25(void **state)
 static void test_robust_45_adaptive(void **state)
 {
     (void)state;
-    /* Issue 3 asks for 1.5. Heavy tails make the ratio jumpy: 1.24 over the first 150
-     * scenes, 1.60 over 432 (NOTES-DEV.md). So 400 scenes, and 1.75 until 1.5 is met,
-     * so that a regression still shows. */
-    robust_case(0.45, 400, 1.75, "45% outliers (adaptive)");
+    /* Issue 3's bound. Heavy tails make the ratio jumpy (one wild scene counts as
+     * hundreds of good ones), hence 400 scenes; measured 1.15. */
+    robust_case(0.45, 400, 1.5, "45% outliers (adaptive)");
 }
 
 static void test_robust_no_outliers(void **state)
