@@ -145,7 +145,7 @@ static size_t distances(const flowcal_flow *flow, size_t n, const flowcal_norm *
  * keeping its values.
  */
 static flowcal_real band_sigma(flowcal_real *d, size_t n, flowcal_real median,
-                               flowcal_real k2, flowcal_real sigma_floor)
+                               flowcal_real k2, flowcal_real sigma_floor, size_t skip)
 {
     flowcal_real sg = flowcal_robust_sigma(median, n), thr2;
     size_t i, j = 0;
@@ -159,7 +159,11 @@ static flowcal_real band_sigma(flowcal_real *d, size_t n, flowcal_real median,
         }
     }
     if (j >= FLOWCAL_MIN_POINTS) {
-        flowcal_real s2 = flowcal_robust_sigma(flowcal_select(d, j, j / 2u), j);
+        /* the median of the band less the skip zero distances a seven-point fit
+         * has on its own sample (skip = 7 for such a fit, else 0): for a small band
+         * they would be the median, and the band would shrink to the sample */
+        size_t k = skip < j ? skip + (j - skip) / 2u : j - 1u;
+        flowcal_real s2 = flowcal_robust_sigma(flowcal_select(d, j, k), j);
         /* the band cuts the inlier distribution at inlier_k sigma: the median of the
          * kept part is a little low; for k = 2.5 the loss is under 1% */
         sg = s2 > sigma_floor ? s2 : sigma_floor;
@@ -207,7 +211,7 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                       const flowcal_options *opt, flowcal_weighting wt,
                       flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
                       uint32_t *state, size_t half, flowcal_cw *best,
-                      flowcal_real *best_med)
+                      flowcal_real *best_med, int *raw)
 {
     const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
     flowcal_options lo = *opt;
@@ -220,7 +224,7 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
         uint32_t nb = 0;
         int improved = 0;
         distances(flow, n, T, best, wt, kappa2, scratch);
-        sg = band_sigma(scratch, n, *best_med, k2, sigma_floor); /* reorders scratch */
+        sg = band_sigma(scratch, n, *best_med, k2, sigma_floor, *raw ? 7u : 0u);
         thr2 = k2 * sg * sg;
         distances(flow, n, T, best, wt, kappa2, scratch);
         for (i = 0; i < n; i++) {
@@ -255,6 +259,7 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
             if (med < *best_med) {
                 *best_med = med;
                 *best = cand;
+                *raw = 0;
                 improved = 1;
             }
         }
@@ -284,7 +289,7 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
      * unknowns (Rousseeuw and Leroy 1987): the plain median would, for n < 14, fall
      * among the sample's own seven zero distances and tell no candidate apart. */
     size_t i, half = n / 2u + 3u;
-    int found = 0;
+    int found = 0, raw = 1;
 
     for (s = 0; s < m; s++) {
         uint32_t idx[7];
@@ -306,14 +311,16 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
                 best = med;
                 out->cw = cand[k];
                 found = 1;
+                raw = 1;
                 if (opt->reclassify) {
                     local_opt(flow, n, T, opt, wt, kappa2, scratch, mask, &state, half,
-                              &out->cw, &best);
+                              &out->cw, &best, &raw);
                     distances(flow, n, T, &out->cw, wt, kappa2, scratch);
                 }
                 if (opt->adaptive) {
                     /* Sample count for the outlier share this fit implies. */
-                    flowcal_real sg = band_sigma(scratch, n, best, k2, sigma_floor), eps;
+                    flowcal_real sg = band_sigma(scratch, n, best, k2, sigma_floor,
+                                                 raw ? 7u : 0u), eps;
                     uint32_t ma;
                     eps = FLOWCAL_R(1) - (flowcal_real)count_within(scratch, n,
                                                                     k2 * sg * sg) /
@@ -330,7 +337,7 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
     }
     out->median = best;
     distances(flow, n, T, &out->cw, wt, kappa2, scratch);
-    out->sigma = band_sigma(scratch, n, best, k2, sigma_floor);
+    out->sigma = band_sigma(scratch, n, best, k2, sigma_floor, raw ? 7u : 0u);
     thr2 = k2 * out->sigma * out->sigma;
     distances(flow, n, T, &out->cw, wt, kappa2, scratch);
     for (i = 0; i < n; i++) {
