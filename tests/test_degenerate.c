@@ -121,15 +121,18 @@ static void test_too_few_inliers(void **state)
     flowcal_result res;
     flowcal_status st;
     (void)state;
-    /* 12 samples, 6 of them wild: LMedS keeps fewer than 8 */
-    s.outlier_frac = 0.5;
-    s.outlier_speed = 200;
-    scene_flow(&s, 12, g_flow, NULL, NULL);
+    /* 30 noisy samples and an inlier band of 0.05 sigma: fewer than 8 survive. (A
+     * majority of outliers among few samples is not detectable at all: LMedS needs
+     * more than half the samples to be inliers; NOTES-DEV.md.) */
+    s.noise_pos = s.noise_vel = 0.1;
+    scene_flow(&s, 30, g_flow, NULL, NULL);
     flowcal_options_init(&opt);
     opt.cx = (flowcal_real)s.cx;
     opt.cy = (flowcal_real)s.cy;
-    st = flowcal_solve(g_flow, 12, &opt, g_work, sizeof g_work, &res, NULL, NULL, NULL);
+    opt.inlier_k = (flowcal_real)0.05;
+    st = flowcal_solve(g_flow, 30, &opt, g_work, sizeof g_work, &res, NULL, NULL, NULL);
     assert_int_equal(st, FLOWCAL_ERR_TOO_FEW_INLIERS);
+    assert_true(res.n_inliers < FLOWCAL_MIN_POINTS);
 }
 
 int main(void)
