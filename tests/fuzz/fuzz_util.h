@@ -46,7 +46,7 @@ typedef struct fuzz_reader {
     size_t left;
 } fuzz_reader;
 
-static uint8_t fuzz_u8(fuzz_reader *r)
+static inline uint8_t fuzz_u8(fuzz_reader *r)
 {
     if (r->left == 0) {
         return 0; /* past the end everything reads as 0: the default choice */
@@ -55,20 +55,20 @@ static uint8_t fuzz_u8(fuzz_reader *r)
     return *r->p++;
 }
 
-static uint16_t fuzz_u16(fuzz_reader *r)
+static inline uint16_t fuzz_u16(fuzz_reader *r)
 {
     uint16_t lo = fuzz_u8(r);
     return (uint16_t)(lo | (uint16_t)(fuzz_u8(r) << 8));
 }
 
-static uint32_t fuzz_u32(fuzz_reader *r)
+static inline uint32_t fuzz_u32(fuzz_reader *r)
 {
     uint32_t lo = fuzz_u16(r);
     return lo | ((uint32_t)fuzz_u16(r) << 16);
 }
 
 /* Copies k bytes if there are k left; returns 0 (and copies nothing) otherwise. */
-static int fuzz_bytes(fuzz_reader *r, void *out, size_t k)
+static inline int fuzz_bytes(fuzz_reader *r, void *out, size_t k)
 {
     if (r->left < k) {
         return 0;
@@ -90,14 +90,14 @@ typedef struct fuzz_buf {
     void *data;
 } fuzz_buf;
 
-static unsigned char fuzz_canary_byte(size_t i)
+static inline unsigned char fuzz_canary_byte(size_t i)
 {
     return (unsigned char)(0xA5u ^ (unsigned char)(i * 37u));
 }
 
 /* size usable bytes starting pre bytes after a 16-aligned address + FUZZ_CANARY, so
  * data is misaligned by pre (mod 16). Fill is the initial value of the usable bytes. */
-static void fuzz_buf_alloc(fuzz_buf *b, size_t size, size_t pre, int fill)
+static inline void fuzz_buf_alloc(fuzz_buf *b, size_t size, size_t pre, int fill)
 {
     size_t i, head = FUZZ_CANARY + pre, total = head + size + FUZZ_CANARY;
     b->base = (unsigned char *)malloc(total);
@@ -119,7 +119,7 @@ static void fuzz_buf_alloc(fuzz_buf *b, size_t size, size_t pre, int fill)
 }
 
 /* Checks both canaries, then frees. */
-static void fuzz_buf_free(fuzz_buf *b)
+static inline void fuzz_buf_free(fuzz_buf *b)
 {
     size_t i, head = FUZZ_CANARY + b->pre;
     if (b->base == NULL) {
@@ -137,7 +137,7 @@ static void fuzz_buf_free(fuzz_buf *b)
 }
 
 /* 1 when every usable byte still equals fill. */
-static int fuzz_buf_untouched(const fuzz_buf *b, int fill)
+static inline int fuzz_buf_untouched(const fuzz_buf *b, int fill)
 {
     const unsigned char *d = (const unsigned char *)b->data;
     size_t i;
