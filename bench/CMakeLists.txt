@@ -1,0 +1,83 @@
+# Standalone benchmark project (issue 7): cmake -S bench -B build-bench
+# Builds the library from ../src itself (not through the top-level CMakeLists.txt),
+# the synthetic scenes of ../tests/scene.c, and:
+#   flowcal_bench      timings (stages, full solve, 9x9 eigen-solvers: Jacobi, Eigen,
+#                      LAPACKE) and --callgrind-one for an instruction count
+#   libflowcal_peers   shared library of the same sources, for tools/peers/peers.py
+cmake_minimum_required(VERSION 3.16)
+project(flowcal_bench LANGUAGES C CXX)
+
+option(FLOWCAL_BENCH_FLOAT "Build the library with float instead of double" OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+# -g keeps symbols and lines for callgrind_annotate; it does not change the code.
+set(CMAKE_C_FLAGS_RELEASE "-O2 -g -DNDEBUG")
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -g -DNDEBUG")
+
+set(FL_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/..)
+file(GLOB FL_SOURCES ${FL_ROOT}/src/*.c)
+if(FLOWCAL_BENCH_FLOAT)
+  set(FL_REAL_DEF FLOWCAL_REAL_FLOAT=1)
+else()
+  set(FL_REAL_DEF FLOWCAL_REAL_DOUBLE=1)
+endif()
+
+add_library(flowcal_b STATIC ${FL_SOURCES})
+target_compile_definitions(flowcal_b PUBLIC ${FL_REAL_DEF})
+target_include_directories(flowcal_b PUBLIC ${FL_ROOT}/include ${FL_ROOT}/src)
+set_target_properties(flowcal_b PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+                      C_EXTENSIONS OFF POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(flowcal_b PUBLIC m)
+
+find_path(EIGEN3_DIR Eigen/Dense PATHS /usr/include/eigen3 /usr/local/include/eigen3)
+find_path(LAPACKE_INCLUDE lapacke.h)
+find_library(LAPACKE_LIB lapacke)
+find_library(LAPACK_LIB lapack)
+find_path(VALGRIND_INCLUDE valgrind/callgrind.h)
+if(NOT EIGEN3_DIR OR NOT LAPACKE_LIB OR NOT LAPACKE_INCLUDE)
+  message(FATAL_ERROR "bench needs Eigen 3 headers and LAPACKE "
+          "(Debian: apt-get install libeigen3-dev liblapacke-dev)")
+endif()
+
+add_executable(flowcal_bench bench.c eigen_shim.cpp ${FL_ROOT}/tests/scene.c)
+target_include_directories(flowcal_bench PRIVATE ${FL_ROOT}/tests ${EIGEN3_DIR}
+                           ${LAPACKE_INCLUDE})
+target_link_libraries(flowcal_bench PRIVATE flowcal_b ${LAPACKE_LIB} ${LAPACK_LIB} m)
+set_target_properties(flowcal_bench PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+                      C_EXTENSIONS OFF CXX_STANDARD 14)
+if(VALGRIND_INCLUDE)
+  target_compile_definitions(flowcal_bench PRIVATE BENCH_HAVE_CALLGRIND=1)
+  target_include_directories(flowcal_bench PRIVATE ${VALGRIND_INCLUDE})
+endif()
+# Eigen: no runtime asserts, no heap for fixed-size 9x9.
+set_source_files_properties(eigen_shim.cpp PROPERTIES COMPILE_DEFINITIONS
+                            "EIGEN_NO_DEBUG;EIGEN_DONT_PARALLELIZE")
+
+# Same sources as a shared library for ctypes (tools/peers/peers.py).
+add_library(flowcal_peers SHARED ${FL_SOURCES} peers_shim.c ${FL_ROOT}/tests/scene.c)
+target_compile_definitions(flowcal_peers PUBLIC ${FL_REAL_DEF})
+target_include_directories(flowcal_peers PUBLIC ${FL_ROOT}/include ${FL_ROOT}/src
+                           ${FL_ROOT}/tests)
+set_target_properties(flowcal_peers PROPERTIES C_STANDARD 99 C_VISIBILITY_PRESET default)
+target_link_libraries(flowcal_peers PUBLIC m)
+
+# Experiment: the same bench with Eigen's 9x9 solver behind flowcal_eigen9() (the
+# pipeline's eigen-solves), to measure what Jacobi costs the full solve.
+add_library(flowcal_b_eigen STATIC ${FL_SOURCES} eigen9_pipeline.c)
+target_compile_definitions(flowcal_b_eigen PUBLIC ${FL_REAL_DEF} FLOWCAL_USE_LAPACKE=1)
+target_include_directories(flowcal_b_eigen PUBLIC ${FL_ROOT}/include ${FL_ROOT}/src)
+set_target_properties(flowcal_b_eigen PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+                      C_EXTENSIONS OFF)
+add_executable(flowcal_bench_eigenpipe bench.c eigen_shim.cpp ${FL_ROOT}/tests/scene.c)
+target_include_directories(flowcal_bench_eigenpipe PRIVATE ${FL_ROOT}/tests ${EIGEN3_DIR}
+                           ${LAPACKE_INCLUDE})
+target_link_libraries(flowcal_bench_eigenpipe PRIVATE flowcal_b_eigen ${LAPACKE_LIB}
+                      ${LAPACK_LIB} m)
+set_target_properties(flowcal_bench_eigenpipe PROPERTIES C_STANDARD 99 CXX_STANDARD 14)
+set_source_files_properties(eigen_shim.cpp PROPERTIES COMPILE_DEFINITIONS
+                            "EIGEN_NO_DEBUG;EIGEN_DONT_PARALLELIZE")
+if(VALGRIND_INCLUDE)
+  target_compile_definitions(flowcal_bench_eigenpipe PRIVATE BENCH_HAVE_CALLGRIND=1)
+  target_include_directories(flowcal_bench_eigenpipe PRIVATE ${VALGRIND_INCLUDE})
+endif()

@@ -1,0 +1,37 @@
+#!/bin/sh
+# bench/run.sh - everything behind BENCHMARKS.md, from the repository root:
+#   sh bench/run.sh [OUTDIR]        (default OUTDIR = build-bench/results)
+# Needs: cmake, a C and C++ compiler, Eigen 3 headers, LAPACKE, valgrind; for the
+# peers part a Python venv with tools/peers/requirements.txt (PEERS_PY, default
+# /tmp/peers-venv/bin/python; skipped when missing). RUN_ICOUNT=1 adds the peers'
+# instruction counts (tools/peers/icount.sh, about 10 minutes).
+set -eu
+OUT=${1:-build-bench/results}
+PY=${PEERS_PY:-/tmp/peers-venv/bin/python}
+mkdir -p "$OUT"
+cmake -S bench -B build-bench -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build-bench -j2 >/dev/null
+{ nproc; grep -m1 'model name' /proc/cpuinfo; uptime; } > "$OUT/machine.txt"
+./build-bench/flowcal_bench > "$OUT/bench.md"
+./build-bench/flowcal_bench --accuracy 100 > "$OUT/accuracy.md"
+./build-bench/flowcal_bench_eigenpipe > "$OUT/bench_eigenpipe.md"
+# instruction counts of one robust solve, 25% outliers, seeds 1..7, n = 200 and 1000
+for n in 200 1000; do
+  for seed in 1 2 3 4 5 6 7; do
+    valgrind --tool=callgrind --collect-atstart=no \
+      --callgrind-out-file="$OUT/callgrind.$n.$seed.out" \
+      ./build-bench/flowcal_bench --callgrind-one $n $seed > "$OUT/callgrind.$n.$seed.log" 2>&1 || true
+  done
+done
+callgrind_annotate --inclusive=yes "$OUT/callgrind.200.4.out" > "$OUT/callgrind.200.4.txt"
+if [ -x "$PY" ]; then
+  "$PY" tools/peers/peers.py --trials 100 > "$OUT/peers.md"
+  if [ -x build/tools/flowcal ]; then
+    "$PY" tools/peers/peers.py --cli build/tools/flowcal > "$OUT/peers_cli_check.txt"
+  fi
+  # about 10 minutes: valgrind over whole Python processes
+  if [ "${RUN_ICOUNT:-0}" = 1 ]; then
+    PEERS_PY="$PY" sh tools/peers/icount.sh 2 4 6 > "$OUT/icount.md"
+  fi
+fi
+echo "results in $OUT"

@@ -1,0 +1,328 @@
+#!/usr/bin/env python3
+"""peers.py - flowcal against two-view focal-length estimators on the same data (issue 7).
+
+Scenes: the parameters (f, fdot, principal point, omega, v) are those of tests/scene.c's
+scene_random(seed, 400, 1500, 4), read through libflowcal_peers.so (bench/). Points are
+drawn here (uniform pixel in 640x480, depth uniform in [2, 6]) and both views are
+synthesised exactly from the true motion at t = -dt/2 and +dt/2 (dt = 1 frame unless a
+scenario says otherwise): in the OpenCV camera frame a static point moves as
+Xdot = -omega x X - v, which integrates in closed form (Rodrigues), and
+u(t) = f(t) X/Z + cx with f(t) = f + fdot t. Gaussian noise of sd sigma px is added to
+both views' positions. An outlier's second view is its first plus a random vector of
+outlier_speed * (0.5 .. 1.5) * dt px (outlier_speed = 16 px/frame, as in scene.c).
+
+Methods, all on the same noisy correspondences:
+  flowcal          flowcal_solve (robust default options) on the midpoints and the
+                   differences / dt, noise_ratio = 2 (sd of (p2-p1)/dt over sd of
+                   (p1+p2)/2 for dt = 1), through ctypes (libflowcal_peers.so)
+  poselib          estimate_shared_focal_relative_pose (6-point shared focal, LO-RANSAC
+                   + bundle), default RANSAC options, and with min/max iterations 20/100
+  cv-lmeds         cv2.findFundamentalMat(FM_LMEDS) + Bougnoux (poselib's
+                   focals_from_fundamental; sqrt(f1 f2))
+  cv-magsac        cv2.findFundamentalMat(USAC_MAGSAC, 1 px, 0.999) + Bougnoux
+
+Peers assume one focal length for both views; only the 'zoom' scenario has fdot != 0.
+
+Usage (after cmake -S bench -B build-bench && cmake --build build-bench):
+  python3 tools/peers/peers.py [--lib build-bench/libflowcal_peers.so] [--trials 100]
+                               [--scenarios 0,3] [--skip-slow]    markdown on stdout
+  python3 tools/peers/peers.py --cli build/tools/flowcal         ctypes vs the CLI
+  python3 tools/peers/peers.py --icount M --scenarios S --seed K --reps R
+                               (for tools/peers/icount.sh under valgrind)
+"""
+import argparse
+import ctypes
+import math
+import os
+import sys
+import time
+
+import collections
+
+import numpy as np
+import cv2
+import poselib
+
+cv2.setNumThreads(1)  # one thread, like flowcal and PoseLib
+
+STATUS_NAMES = {0: 'ok', -3: 'too_few_points', -5: 'degenerate_data',
+                -6: 'no_translation', -7: 'no_forward_motion', -8: 'no_lateral_motion',
+                -9: 'degenerate_rotation', -10: 'no_real_focal', -11: 'no_convergence',
+                -12: 'too_few_inliers', -13: 'no_depth', -14: 'no_consensus'}
+flowcal_status_count = collections.Counter()
+
+
+# ---------------------------------------------------------------------------- flowcal
+
+class Flowcal:
+    def __init__(self, path):
+        self.lib = ctypes.CDLL(path)
+        L = self.lib
+        L.flowcal_peers_workspace.restype = ctypes.c_size_t
+        L.flowcal_peers_workspace.argtypes = [ctypes.c_size_t]
+        L.flowcal_peers_real_size.restype = ctypes.c_size_t
+        L.flowcal_peers_solve.restype = ctypes.c_int
+        L.flowcal_peers_solve.argtypes = [
+            ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double, ctypes.c_double,
+            ctypes.c_double, ctypes.c_int, ctypes.c_void_p, ctypes.c_size_t,
+            ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_uint)]
+        L.flowcal_peers_scene.restype = None
+        L.flowcal_peers_scene.argtypes = [ctypes.c_ulonglong, ctypes.c_double,
+                                          ctypes.c_double, ctypes.c_double,
+                                          ctypes.POINTER(ctypes.c_double)]
+        rs = L.flowcal_peers_real_size()
+        self.dtype = np.float64 if rs == 8 else np.float32
+        self.out = (ctypes.c_double * 8)()
+        self.info = (ctypes.c_uint * 3)()
+        self.work = None
+        self.work_n = -1
+
+    def scene(self, seed):
+        p = (ctypes.c_double * 15)()
+        self.lib.flowcal_peers_scene(seed, 400.0, 1500.0, 4.0, p)
+        return dict(f=p[0], fdot=p[1], cx=p[2], cy=p[3], omega=np.array(p[4:7]),
+                    v=np.array(p[7:10]), width=p[10], height=p[11], zmin=p[12],
+                    zmax=p[13], outlier_speed=p[14])
+
+    def solve(self, xyuv, cx, cy, noise_ratio, robust=1):
+        n = xyuv.shape[0]
+        if n != self.work_n:
+            size = self.lib.flowcal_peers_workspace(n)
+            self.work = ctypes.create_string_buffer(size)
+            self.work_n = n
+        a = np.ascontiguousarray(xyuv, dtype=self.dtype)
+        st = self.lib.flowcal_peers_solve(a.ctypes.data, n, cx, cy, noise_ratio, robust,
+                                          self.work, ctypes.sizeof(self.work), self.out,
+                                          self.info)
+        return st, (self.out[0] if st == 0 else float('nan'))
+
+
+# ---------------------------------------------------------------------------- scenes
+
+def hat(a):
+    return np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+
+
+def motion(omega, v, t):
+    """E, g with X(t) = E X0 - g for Xdot = -omega x X - v (constant omega, v)."""
+    wn = np.linalg.norm(omega)
+    if wn * abs(t) < 1e-12:
+        return np.eye(3), t * v
+    K = hat(omega / wn)
+    th = wn * t
+    E = np.eye(3) - math.sin(th) * K + (1 - math.cos(th)) * (K @ K)
+    G = t * np.eye(3) - (1 - math.cos(th)) / wn * K + (t - math.sin(th) / wn) * (K @ K)
+    return E, G @ v
+
+
+def views(sc, n, sigma, out_frac, dt, rng, fdot=None):
+    """Two noisy views (n x 2 each) at t = -dt/2, +dt/2 and the outlier flags."""
+    fdot = sc['fdot'] if fdot is None else fdot
+    f, cx, cy = sc['f'], sc['cx'], sc['cy']
+    x = sc['width'] * rng.random(n)
+    y = sc['height'] * rng.random(n)
+    Z = sc['zmin'] + (sc['zmax'] - sc['zmin']) * rng.random(n)
+    X0 = np.stack([Z * (x - cx) / f, Z * (y - cy) / f, Z], axis=1)
+    pts = []
+    for t in (-dt / 2, dt / 2):
+        E, g = motion(sc['omega'], sc['v'], t)
+        X = X0 @ E.T - g
+        ft = f + fdot * t
+        pts.append(np.stack([ft * X[:, 0] / X[:, 2] + cx, ft * X[:, 1] / X[:, 2] + cy],
+                            axis=1))
+    p1, p2 = pts
+    n_out = int(math.floor(out_frac * n + 0.5))
+    is_out = np.zeros(n, dtype=bool)
+    is_out[:n_out] = True
+    a = 2 * math.pi * rng.random(n_out)
+    r = sc['outlier_speed'] * (0.5 + rng.random(n_out)) * dt
+    p2[:n_out] = p1[:n_out] + np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    p1 = p1 + sigma * rng.standard_normal(p1.shape)
+    p2 = p2 + sigma * rng.standard_normal(p2.shape)
+    perm = rng.permutation(n)  # outliers anywhere, not first
+    return p1[perm], p2[perm], is_out[perm]
+
+
+# ---------------------------------------------------------------------------- methods
+
+def bougnoux(F, cx, cy):
+    c1, c2 = poselib.focals_from_fundamental(F, np.array([cx, cy]), np.array([cx, cy]))
+    f1, f2 = c1.focal(), c2.focal()
+    if not (np.isfinite(f1) and np.isfinite(f2)) or f1 <= 0 or f2 <= 0:
+        return float('nan')
+    return math.sqrt(f1 * f2)
+
+
+def run_poselib(p1, p2, cx, cy, ropt):
+    img_pair, info = poselib.estimate_shared_focal_relative_pose(
+        p1, p2, np.array([cx, cy]), ropt, {})
+    return img_pair.camera1.focal()
+
+
+def run_cv(p1, p2, cx, cy, method):
+    if method == 'lmeds':
+        F, mask = cv2.findFundamentalMat(p1, p2, cv2.FM_LMEDS)
+    else:
+        F, mask = cv2.findFundamentalMat(p1, p2, cv2.USAC_MAGSAC, 1.0, 0.999, 10000)
+    if F is None or F.shape != (3, 3):
+        return float('nan')
+    return bougnoux(F, cx, cy)
+
+
+def make_methods(fc, noise_ratio_of_dt):
+    fast = {'min_iterations': 20, 'max_iterations': 100}
+
+    def m_flowcal(p1, p2, sc, dt):
+        mid = 0.5 * (p1 + p2)
+        vel = (p2 - p1) / dt
+        st, f = fc.solve(np.hstack([mid, vel]), sc['cx'], sc['cy'], noise_ratio_of_dt(dt))
+        flowcal_status_count[STATUS_NAMES.get(st, str(st))] += 1
+        return f
+
+    def m_flowcal_ls(p1, p2, sc, dt):
+        mid = 0.5 * (p1 + p2)
+        vel = (p2 - p1) / dt
+        st, f = fc.solve(np.hstack([mid, vel]), sc['cx'], sc['cy'], noise_ratio_of_dt(dt),
+                         robust=0)
+        return f
+
+    return [
+        ('flowcal (robust)', m_flowcal),
+        ('flowcal (robust=0)', m_flowcal_ls),
+        ('poselib shared-focal (default RANSAC)',
+         lambda p1, p2, sc, dt: run_poselib(p1, p2, sc['cx'], sc['cy'], {})),
+        ('poselib shared-focal (iterations 20..100)',
+         lambda p1, p2, sc, dt: run_poselib(p1, p2, sc['cx'], sc['cy'], fast)),
+        ('OpenCV FM_LMEDS + Bougnoux',
+         lambda p1, p2, sc, dt: run_cv(p1, p2, sc['cx'], sc['cy'], 'lmeds')),
+        ('OpenCV USAC_MAGSAC + Bougnoux',
+         lambda p1, p2, sc, dt: run_cv(p1, p2, sc['cx'], sc['cy'], 'magsac')),
+    ]
+
+
+# ---------------------------------------------------------------------------- driver
+
+SCENARIOS = [
+    # name, n, sigma px, outlier share, zoom (fdot/f per frame or None = 0), dt frames
+    ('no outliers', 200, 0.1, 0.0, 0.0, 1.0),
+    ('25% outliers', 200, 0.1, 0.25, 0.0, 1.0),
+    ('zoom 1%/frame, 25% outliers', 200, 0.1, 0.25, 0.01, 1.0),
+    ('n = 1000, 25% outliers', 1000, 0.1, 0.25, 0.0, 1.0),
+    ('noise 0.05 px, 25% outliers', 200, 0.05, 0.25, 0.0, 1.0),
+    ('noise 0.2 px, 25% outliers', 200, 0.2, 0.25, 0.0, 1.0),
+    ('wider baseline dt = 4 frames, 25% outliers', 200, 0.1, 0.25, 0.0, 4.0),
+]
+
+
+def main():
+    here = os.path.dirname(os.path.abspath(__file__))
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--lib', default=os.path.join(here, '..', '..', 'build-bench',
+                                                  'libflowcal_peers.so'))
+    ap.add_argument('--trials', type=int, default=100)
+    ap.add_argument('--scenarios', default='all', help='comma list of indices')
+    ap.add_argument('--skip-slow', action='store_true',
+                    help='skip flowcal robust=0 row')
+    ap.add_argument('--icount', type=int, default=-1, metavar='METHOD',
+                    help='run only method METHOD (index) REPS times on scenario '
+                         '--scenarios (one index) and seed --seed, printing nothing: '
+                         'for valgrind instruction counts (see BENCHMARKS.md)')
+    ap.add_argument('--reps', type=int, default=1)
+    ap.add_argument('--cli', default='',
+                    help='path of the flowcal CLI (build/tools/flowcal): cross-check '
+                         'ctypes against `flowcal solve` on seeds 1..5 of each scenario')
+    ap.add_argument('--seed', type=int, default=1)
+    args = ap.parse_args()
+    fc = Flowcal(args.lib)
+    # noise_ratio = sd(velocity) / sd(position) = (sqrt2 sigma / dt) / (sigma / sqrt2)
+    methods = make_methods(fc, lambda dt: 2.0 / dt)
+    if args.cli:
+        import json
+        import subprocess
+        import tempfile
+        worst = 0.0
+        for si, (name, n, sigma, out_frac, zoom, dt) in enumerate(SCENARIOS):
+            for seed in range(1, 6):
+                sc = fc.scene(seed)
+                rng = np.random.default_rng(seed * 1000 + si)
+                p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=zoom * sc['f'])
+                xyuv = np.hstack([0.5 * (p1 + p2), (p2 - p1) / dt])
+                st, f = fc.solve(xyuv, sc['cx'], sc['cy'], 2.0 / dt)
+                with tempfile.NamedTemporaryFile('w', suffix='.csv', delete=False) as fp:
+                    fp.write('x,y,u,v\n')
+                    for r in xyuv:
+                        fp.write('%.17g,%.17g,%.17g,%.17g\n' % tuple(r))
+                out = subprocess.run([args.cli, 'solve', '--pp', '%.17g,%.17g'
+                                      % (sc['cx'], sc['cy']), '--noise-ratio',
+                                      '%.17g' % (2.0 / dt), fp.name],
+                                     capture_output=True, text=True).stdout
+                os.unlink(fp.name)
+                j = json.loads(out)
+                fcli = j['f'] if j['f'] is not None else float('nan')
+                same = (np.isnan(f) and np.isnan(fcli)) or abs(f - fcli) <= 1e-9 * abs(f)
+                if not same:
+                    print('MISMATCH scenario %d seed %d: ctypes %r cli %r (%s)'
+                          % (si, seed, f, fcli, j['status']))
+                elif np.isfinite(f):
+                    worst = max(worst, abs(f - fcli) / abs(f))
+        print('ctypes vs CLI: done, worst relative difference %.1e' % worst)
+        return
+    if args.icount >= 0:
+        si = int(args.scenarios)
+        name, n, sigma, out_frac, zoom, dt = SCENARIOS[si]
+        sc = fc.scene(args.seed)
+        rng = np.random.default_rng(args.seed * 1000 + si)
+        p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=zoom * sc['f'])
+        mname, fn = methods[args.icount]
+        for _ in range(args.reps):
+            f = fn(p1, p2, sc, dt)
+        print('%s seed %d: f = %.3f (true %.3f)' % (mname, args.seed, f, sc['f']))
+        return
+    if args.skip_slow:
+        methods = [m for m in methods if 'robust=0' not in m[0]]
+    idx = range(len(SCENARIOS)) if args.scenarios == 'all' else \
+        [int(i) for i in args.scenarios.split(',')]
+    print('poselib %s, OpenCV %s, numpy %s, python %s; %d trials per scenario '
+          '(seeds 1..%d)\n' % (poselib.__version__, cv2.__version__, np.__version__,
+                               sys.version.split()[0], args.trials, args.trials))
+    for si in idx:
+        name, n, sigma, out_frac, zoom, dt = SCENARIOS[si]
+        rows = {m[0]: ([], []) for m in methods}
+        flowcal_status_count.clear()
+        for seed in range(1, args.trials + 1):
+            sc = fc.scene(seed)
+            fdot = zoom * sc['f']
+            rng = np.random.default_rng(seed * 1000 + si)
+            p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=fdot)
+            for mname, fn in methods:
+                t0 = time.perf_counter()
+                try:
+                    f = fn(p1, p2, sc, dt)
+                except Exception as e:  # a failed estimate counts as a failure
+                    f = float('nan')
+                t1 = time.perf_counter()
+                err = (f - sc['f']) / sc['f'] if np.isfinite(f) else float('nan')
+                rows[mname][0].append(err)
+                rows[mname][1].append(t1 - t0)
+        print('### %s (n = %d, sigma = %.2f px, outliers %d%%, fdot = %s, dt = %g)\n'
+              % (name, n, sigma, round(100 * out_frac),
+                 ('%g%% of f per frame' % (100 * zoom)) if zoom else '0', dt))
+        print('| method | median abs focal err (failed = inf) | RMS focal err (non-failed) | '
+              'failure rate | median ms / call |')
+        print('|---|---:|---:|---:|---:|')
+        for mname, _ in methods:
+            errs = np.array(rows[mname][0])
+            ts = np.array(rows[mname][1])
+            ok = np.isfinite(errs) & (np.abs(np.nan_to_num(errs, nan=1e9)) <= 0.5)
+            fail = 1.0 - ok.mean()
+            med = np.median(np.where(np.isfinite(errs), np.abs(errs), np.inf))
+            rms = math.sqrt(np.mean(errs[ok] ** 2)) if ok.any() else float('nan')
+            print('| %s | %.2f%% | %.2f%% | %.0f%% | %.3f |'
+                  % (mname, 100 * med, 100 * rms, 100 * fail, 1e3 * np.median(ts)))
+        print('\nflowcal (robust) statuses: %s\n' % ', '.join(
+            '%s %d' % kv for kv in sorted(flowcal_status_count.items(),
+                                          key=lambda kv: -kv[1])), flush=True)
+
+
+if __name__ == '__main__':
+    main()
