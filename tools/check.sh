@@ -36,6 +36,12 @@ for cc in gcc clang; do
     done
 done
 
+# The Eigen oracle's per-kernel lines (it ran above; this shows its figures).
+for real in double float; do
+    echo "== oracle ($real)"
+    ctest --test-dir "$out/gcc-$real" -L oracle -V | grep -E ': oracle |: [0-9]+ passed'
+done
+
 # AddressSanitizer + UndefinedBehaviorSanitizer, no recovery.
 san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 for real in double float; do

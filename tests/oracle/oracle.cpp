@@ -15,7 +15,11 @@
  * lambda sqrt(n) u of Higham and Mary (SIAM J. Sci. Comput. 41, 2019) is used rather
  * than the worst case n u: a regression shows as a number well above it.
  *
- * The exit status is nonzero if any kernel exceeds its tolerance.
+ * The exit status is nonzero if any kernel exceeds its tolerance, except kernels named
+ * with --known-failure=KERNEL:MAX_CASES (a reported bug) while no more than MAX_CASES of
+ * their cases do; ctest passes the current list (CMakeLists.txt). Every line also says
+ * how many cases were skipped as ill-posed (and why, in the kernel's comment).
+ * FLOWCAL_ORACLE_VERBOSE=1 prints the failing cases (seed, inputs, both answers).
  */
 #include <algorithm>
 #include <array>
@@ -41,8 +45,7 @@ extern "C" {
 
 namespace {
 
-/* FLOWCAL_ORACLE_VERBOSE=1 prints every failing case. */
-bool verbose = false;
+bool verbose = false; /* FLOWCAL_ORACLE_VERBOSE */
 
 using ld = long double;
 using Vec3 = Eigen::Matrix<ld, 3, 1>;
@@ -289,7 +292,7 @@ void make_flow(Rng &g, size_t n, int layout, std::vector<flowcal_flow> &fl)
  *   centroid: sqrt(n) mean|x| + |mx|       (absolute, per coordinate)
  *   s:        sqrt(n) (1 + mean(|x|+|y|) / mean dist) + 2
  *   tau:      the same plus 4, plus sqrt(n) for the mean fallback.
- * Tolerance 4 eps over that (the measured max is about 1 eps).
+ * Tolerance 4 eps over that (measured: 0.5 eps double, 1.9 eps float).
  * normalize_point: m' = s (x - mx) is two roundings of the result (x - mx is exact
  * to one rounding of itself), mdot' = (s tau) u also two: |err| <= eps |m'| with
  * u = eps/2. Tolerance 2 eps, relative per component.
@@ -617,7 +620,8 @@ void k_normal_matrix(Kernel &k)
  * by sin(theta) <= ||E|| / gap; eigenvalues closer than sqrt(eps) ||A|| are grouped, so
  * gap >= sqrt(eps) ||A||. Reported: ||P_flowcal - P_oracle||_F / sqrt2 * gap / ||A||, and
  * the loss of orthogonality ||V^T V - I||_F, whichever is larger. Tolerances: 32 eps
- * for both (9 x 9, a few sweeps of 36 rotations; measured about 4 eps).
+ * for both (9 x 9, up to a dozen sweeps of 36 rotations; measured: eigenvalues 4.5 eps,
+ * eigenvectors 11 eps, in both builds).
  * Spectra: random, graded 1e-12..1 (PSD, like the normal matrix), clusters with
  * relative gaps 1e-15..1e-3 (nearly repeated eigenvalues), exactly repeated, a real
  * normal matrix of flow, diagonal, and each scaled by 1e-12..1e12.
