@@ -150,12 +150,30 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
         d /= scale;
         if (FLOWCAL_FABS(a) <= FLOWCAL_CBRT(FLOWCAL_EPS) * amax(amax(b, c), d)) {
             /* Roots of very different sizes (ratio beyond about eps^-1/2, where the
-             * discriminant of the monic form drowns in rounding): two near those of the
-             * quadratic, and the far one from the sum of the roots, -b/a (Vieta); the
-             * quadratic's roots sum to -c/b whether they are real or not. */
-            n = quadratic(b, c, d, r);
-            if (b != 0) {
-                r[n++] = -b / a + c / b;
+             * discriminant of the monic form drowns in rounding). Small roots solve
+             * b x^2 + c x + d ~ 0 (the a x^3 term is negligible there), large ones
+             * a x^2 + b x + c ~ 0 (d is): up to four candidates, polished and kept only
+             * if they are roots of the whole cubic, each once. This covers one far root,
+             * two (b ~ 0), and a far complex pair (no real far candidate). */
+            flowcal_real cand[4];
+            int nc = quadratic(b, c, d, cand);
+            nc += quadratic(a, b, c, &cand[nc]);
+            for (i = 0; i < nc && n < 3; i++) {
+                flowcal_real x = polish(a, b, c, d, cand[i]), ax = FLOWCAL_FABS(x);
+                flowcal_real fx = ((a * x + b) * x + c) * x + d;
+                flowcal_real terms = ((FLOWCAL_FABS(a) * ax + FLOWCAL_FABS(b)) * ax +
+                                      FLOWCAL_FABS(c)) * ax + FLOWCAL_FABS(d);
+                int dup = 0;
+                if (!(FLOWCAL_FABS(fx) <= FLOWCAL_R(1e3) * FLOWCAL_EPS * terms)) {
+                    continue;
+                }
+                for (j = 0; j < n; j++) {
+                    flowcal_real big = amax(x, r[j]);
+                    dup |= FLOWCAL_FABS(x - r[j]) <= FLOWCAL_R(1e3) * FLOWCAL_EPS * big;
+                }
+                if (!dup) {
+                    r[n++] = x;
+                }
             }
         } else {
             n = monic(b / a, c / a, d / a, r);

@@ -41,13 +41,13 @@ endif()
 # so a regression on top of the bug still shows. Set the list empty to make every
 # kernel count (-DFLOWCAL_ORACLE_KNOWN_FAILURES=); the oracle says when a listed kernel
 # passes, so that it can come off the list.
-#   cubic_roots, cubic_root_count: flowcal_cubic_roots (cubic.c) returns wrong or
-#     spurious roots when two roots are much larger than the third (its "far root by
-#     Vieta" branch assumes one), drops roots when b = 0 there, and merges distinct
-#     close real roots into a double one when another root is much larger.
-#   seven_point_cubic, seven_point_roots (float only): the same roots, in §7.1.
+#   cubic_roots, cubic_root_count: flowcal_cubic_roots (cubic.c) merges distinct close
+#     real roots into a double one when another root is much larger (the monic
+#     branch's double-root tolerance scales with the largest root). The spread-roots
+#     branch's faults (two far roots, b = 0) were fixed after the oracle found them.
+#   seven_point_cubic (float only): the same roots, in §7.1.
 if(FLOWCAL_REAL STREQUAL "float")
-  set(_oracle_known "cubic_roots:48;cubic_root_count:136;seven_point_cubic:4;seven_point_roots:3")
+  set(_oracle_known "cubic_roots:30;cubic_root_count:42;seven_point_cubic:2")
 else()
   set(_oracle_known "cubic_roots:52;cubic_root_count:6")
 endif()
