@@ -9,7 +9,7 @@ out=${FLOWCAL_CHECK_DIR:-$root/build-check}
 jobs=$(nproc 2>/dev/null || echo 2)
 
 need=""
-for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev pkg-config lcov; do
+for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev pkg-config lcov valgrind; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need="$need $pkg"
 done
 if [ -n "$need" ]; then
@@ -48,6 +48,14 @@ for real in double float; do
     CC=gcc CXX=g++ run_config "asan-$real" -DFLOWCAL_REAL=$real \
         -DCMAKE_C_FLAGS="$san" -DCMAKE_CXX_FLAGS="$san" \
         -DCMAKE_EXE_LINKER_FLAGS="$san"
+done
+
+# valgrind memcheck over every unit test (gcc, double).
+echo "== valgrind memcheck"
+for t in "$out"/gcc-double/tests/test_*; do
+    valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=all \
+        "$t" >/dev/null 2>"$out/memcheck.log" || { cat "$out/memcheck.log"; exit 1; }
+    echo "memcheck clean: $(basename "$t")"
 done
 
 # Coverage of src/ by the whole suite (gcov + lcov), printed per file.
