@@ -106,8 +106,8 @@ cat <<EOF
 
 Reading the tables (code as of $rev): LMedS is almost all of a solve, and inside it
 the LO-RANSAC local optimisation (lmeds.c \`local_opt()\`: whenever a sample gives a
-new best median, up to 4 rounds x 13 subset fits, each a \`flowcal_fit\` with 2 IRLS
-steps plus n distances and a selection; see the "Primitives" rows) rather than the
+new best median, up to 8 rounds x 7 subset fits, each one Sampson-weighted IRLS
+step (flowcal_fit_step) plus n distances and a selection; see the "Primitives" rows) rather than the
 seven-point samples themselves. \`opt.reclassify = 0\` turns local optimisation and
 the final reclassify-refit off; that is still above 1.5M, because each LMedS
 candidate costs n distances + a selection, each \`flowcal_fit\` iteration a full
