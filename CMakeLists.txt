@@ -9,6 +9,11 @@ if(NOT FLOWCAL_REAL MATCHES "^(float|double)$")
 endif()
 include(GNUInstallDirs)
 option(FLOWCAL_WERROR "Treat warnings as errors" ON)
+set(FLOWCAL_EIGENSOLVER "jacobi" CACHE STRING "9x9 eigen-solver: jacobi (portable) or lapacke (hosted)")
+set_property(CACHE FLOWCAL_EIGENSOLVER PROPERTY STRINGS jacobi lapacke)
+if(NOT FLOWCAL_EIGENSOLVER MATCHES "^(jacobi|lapacke)$")
+  message(FATAL_ERROR "FLOWCAL_EIGENSOLVER must be jacobi or lapacke")
+endif()
 option(FLOWCAL_BUILD_TOOLS "Build the flowcal command-line program" ${PROJECT_IS_TOP_LEVEL})
 
 # Strict C99 with the warnings of STYLE.md, for gcc and clang.
@@ -29,7 +34,8 @@ set(FLOWCAL_SOURCES
   src/irls.c
   src/calibrate.c
   src/reconstruct.c
-  src/solve.c)
+  src/solve.c
+  src/eigen_lapacke.c)
 
 add_library(flowcal STATIC ${FLOWCAL_SOURCES})
 add_library(flowcal::flowcal ALIAS flowcal)
@@ -45,6 +51,16 @@ set_target_properties(flowcal PROPERTIES
   EXPORT_NAME flowcal)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(flowcal PRIVATE ${FLOWCAL_C_WARNINGS})
+endif()
+if(FLOWCAL_EIGENSOLVER STREQUAL "lapacke")
+  find_path(FLOWCAL_LAPACKE_INCLUDE lapacke.h)
+  find_library(FLOWCAL_LAPACKE_LIB lapacke)
+  if(NOT FLOWCAL_LAPACKE_INCLUDE OR NOT FLOWCAL_LAPACKE_LIB)
+    message(FATAL_ERROR "FLOWCAL_EIGENSOLVER=lapacke: apt-get install liblapacke-dev")
+  endif()
+  target_compile_definitions(flowcal PRIVATE FLOWCAL_USE_LAPACKE=1)
+  target_include_directories(flowcal PRIVATE ${FLOWCAL_LAPACKE_INCLUDE})
+  target_link_libraries(flowcal PUBLIC ${FLOWCAL_LAPACKE_LIB})
 endif()
 find_library(FLOWCAL_LIBM m)
 if(FLOWCAL_LIBM)

@@ -132,10 +132,14 @@ typedef struct flowcal_options {
                                      (default 0.95) */
     int adaptive;                 /* 1 = raise the sample count from the best inlier
                                      ratio seen so far (default 1) */
-    uint32_t max_samples;         /* cap on LMedS samples, 1..100000 (default 500) */
+    uint32_t max_samples;         /* cap on LMedS samples, 1..100000 (default 500); the
+                                     worst-case time is about max_samples x (one
+                                     seven-point solve + n distances) */
     flowcal_real inlier_k;        /* outlier beyond inlier_k robust sigmas (default 2.5) */
-    int reclassify;               /* 1 = reclassify with the refined fit and refit
-                                     (default 1) */
+    int reclassify;               /* 1 = local optimisation inside LMedS, then
+                                     reclassify with the refined fit, refit and a
+                                     Tukey-weighted final refit (default 1); 0 = the
+                                     paper's plain LMedS and one refit */
 } flowcal_options;
 
 /* Sets every option to its default. */

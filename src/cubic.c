@@ -123,7 +123,7 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
                         flowcal_real roots[3])
 {
     flowcal_real scale = amax(amax(a, b), amax(c, d)), r[3], sigma = 1;
-    int n = 0, i, j;
+    int n = 0, i;
     if (!(scale > 0) || !FLOWCAL_ISFINITE(scale)) {
         return 0;
     }
@@ -163,7 +163,7 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
                 flowcal_real fx = ((a * x + b) * x + c) * x + d;
                 flowcal_real terms = ((FLOWCAL_FABS(a) * ax + FLOWCAL_FABS(b)) * ax +
                                       FLOWCAL_FABS(c)) * ax + FLOWCAL_FABS(d);
-                int dup = 0;
+                int dup = 0, j;
                 if (!(FLOWCAL_FABS(fx) <= FLOWCAL_R(1e3) * FLOWCAL_EPS * terms)) {
                     continue;
                 }
@@ -184,7 +184,7 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
     }
     for (i = 1; i < n; i++) { /* ascending */
         flowcal_real key = r[i];
-        j = i - 1;
+        int j = i - 1;
         while (j >= 0 && r[j] > key) {
             r[j + 1] = r[j];
             j--;

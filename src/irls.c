@@ -42,7 +42,7 @@ static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
         }
     }
     for (q = 1; q < 9; q++) {
-        const flowcal_real *v = &evec[9 * q];
+        const flowcal_real *v = &evec[9u * (size_t)q];
         flowcal_real vg = 0;
         for (j = 0; j < 9; j++) {
             vg += v[j] * g[j];

@@ -25,10 +25,18 @@ static uint32_t below(uint32_t *state, uint32_t m)
 void flowcal_sample7(uint32_t *state, size_t n, uint32_t idx[7])
 {
     /* Floyd's algorithm: for j = n-7 .. n-1 draw t in [0, j]; take t unless already
-     * taken, then j. Exactly seven draws, every 7-subset equally likely. */
-    uint32_t j, nn = (uint32_t)n;
-    int k = 0, i;
-    for (j = nn - 7u; j < nn; j++) {
+     * taken, then j. Exactly seven draws, every 7-subset equally likely. Callers pass
+     * n >= FLOWCAL_MIN_POINTS; for fewer than seven, idx is zeroed, never undefined. */
+    uint32_t nn = (uint32_t)n;
+    int k, i;
+    if (n < 7u) {
+        for (k = 0; k < 7; k++) {
+            idx[k] = 0;
+        }
+        return;
+    }
+    for (k = 0; k < 7; k++) {
+        uint32_t j = nn - 7u + (uint32_t)k;
         uint32_t t = below(state, j + 1u);
         for (i = 0; i < k; i++) {
             if (idx[i] == t) {
@@ -36,7 +44,7 @@ void flowcal_sample7(uint32_t *state, size_t n, uint32_t idx[7])
                 break;
             }
         }
-        idx[k++] = t;
+        idx[k] = t;
     }
 }
 
@@ -75,7 +83,6 @@ flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k)
         pivot = (x < y) ? ((y < z) ? y : ((x < z) ? z : x))
                         : ((x < z) ? x : ((y < z) ? z : y));
         while (i <= j) {
-            flowcal_real t;
             /* The bounds are only a guard: the pivot is in [lo, hi]. */
             while (i < hi && a[i] < pivot) {
                 i++;
@@ -84,7 +91,7 @@ flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k)
                 j--;
             }
             if (i <= j) {
-                t = a[i];
+                flowcal_real t = a[i];
                 a[i] = a[j];
                 a[j] = t;
                 i++;
@@ -217,7 +224,6 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
     flowcal_options lo = *opt;
     int round, r;
     size_t i;
-    lo.estimator = (opt->estimator == FLOWCAL_EST_J1) ? FLOWCAL_EST_J1 : opt->estimator;
     lo.max_iterations = 1u;
     for (round = 0; round < LO_ROUNDS; round++) {
         flowcal_real sg, thr2, k2 = opt->inlier_k * opt->inlier_k;
@@ -300,7 +306,7 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
         for (k = 0; k < 7; k++) {
             flowcal_real pm[2], pd[2];
             flowcal_normalize_point(T, &flow[idx[k]], pm, pd);
-            flowcal_design_row(pm, pd, &rows[9 * k]);
+            flowcal_design_row(pm, pd, &rows[9u * (size_t)k]);
         }
         nc = flowcal_seven_point(rows, cand);
         for (k = 0; k < nc; k++) {

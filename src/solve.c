@@ -109,8 +109,8 @@ static flowcal_status reclassify(const flowcal_flow *flow, size_t n,
         flowcal_cw next;
         flowcal_status st;
         for (i = 0; i < n; i++) {
-            flowcal_real m[2], md[2];
             if (mask[i]) {
+                flowcal_real m[2], md[2];
                 flowcal_normalize_point(T, &flow[i], m, md);
                 d[ni++] = flowcal_distance2(cw, wt, kappa2, m, md);
             }
@@ -182,7 +182,7 @@ static void tukey_refine(const flowcal_flow *flow, size_t n, const flowcal_norm 
         mask[i] = (flowcal_distance2(&next, wt, kappa2, m, md) <= thr2) ? 1u : 0u;
     }
     *cw = next;
-    *iterations += it;
+    *iterations = it; /* the last fit's iterations, as the header says */
 }
 
 flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
@@ -200,7 +200,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     flowcal_status st;
     uint8_t *mask;
     uintptr_t base;
-    size_t need, i, pad, n_in;
+    size_t need, i, pad;
     int mask_set = 0;
     uint32_t samples = 0, iterations = 0;
 
@@ -325,8 +325,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     result->status = st;
     if (mask_set) {
         /* what the robust step found, even when a later stage failed */
-        n_in = count_marked(mask, n);
-        result->n_inliers = n_in;
+        result->n_inliers = count_marked(mask, n);
         result->sigma = sigma / T.s;
     }
     if (st != FLOWCAL_OK) {

@@ -9,7 +9,8 @@ out=${FLOWCAL_CHECK_DIR:-$root/build-check}
 jobs=$(nproc 2>/dev/null || echo 2)
 
 need=""
-for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev pkg-config lcov valgrind; do
+for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev liblapacke-dev pkg-config lcov \
+    valgrind; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need="$need $pkg"
 done
 if [ -n "$need" ]; then
@@ -36,11 +37,24 @@ for cc in gcc clang; do
     done
 done
 
-# The Eigen oracle's per-kernel lines (it ran above; this shows its figures).
+# The LAPACKE eigen-solver backend: the whole suite again, oracle included.
 for real in double float; do
-    echo "== oracle ($real)"
-    ctest --test-dir "$out/gcc-$real" -L oracle -V | grep -E ': oracle |: [0-9]+ passed'
+    CC=gcc CXX=g++ run_config "lapacke-$real" -DFLOWCAL_REAL=$real \
+        -DFLOWCAL_EIGENSOLVER=lapacke
 done
+
+# The Eigen oracle's per-kernel lines (it ran above; this shows its figures).
+for cfg in gcc-double gcc-float lapacke-double lapacke-float; do
+    echo "== oracle ($cfg)"
+    ctest --test-dir "$out/$cfg" -L oracle -V | grep -E ': oracle |: [0-9]+ passed'
+done
+
+# Static analysis (cppcheck with the MISRA addon as information, clang-tidy, exported
+# symbols) and a bounded fuzz run of every target.
+echo "== static analysis"
+sh "$root/tools/static_analysis.sh"
+echo "== fuzz"
+sh "$root/tools/fuzz.sh" "${FLOWCAL_FUZZ_SECONDS:-60}"
 
 # AddressSanitizer + UndefinedBehaviorSanitizer, no recovery.
 san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
