@@ -160,15 +160,27 @@ static void test_flow_1e6_smaller(void **state)
     assert_below(rel_err(r.calib.f, s.f), TOL_EXACT);
 }
 
+/* Half the samples outliers is LMedS's breakdown point (h = n/2 + 4 needs more than
+ * half inliers): the answer is not guaranteed there, and which way it falls depends on
+ * the samples drawn (the float LAPACKE build answers wrongly, the others right). What
+ * is guaranteed: a valid status and consistent counters. Just below, at 45%, the exact
+ * inliers must carry the answer. */
 static void test_half_outliers(void **state)
 {
     scene s = base();
     flowcal_result r;
+    flowcal_status st;
     (void)state;
-    s.outlier_frac = 0.5; /* at LMedS's breakdown point; exact inliers carry it */
+    s.outlier_frac = 0.5;
+    st = scene_status(&s, 200, &r);
+    print_message("half outliers: %s, f error %.2e, %u inliers\n", flowcal_status_str(st),
+                  st == FLOWCAL_OK ? rel_err(r.calib.f, s.f) : -1.0,
+                  (unsigned)r.n_inliers);
+    assert_int_equal(r.status, st);
+    assert_true(r.n_inliers <= 200);
+    s.outlier_frac = 0.45;
     assert_int_equal(scene_status(&s, 200, &r), FLOWCAL_OK);
     assert_below(rel_err(r.calib.f, s.f), TOL_EXACT);
-    assert_true(r.n_inliers >= 100 && r.n_inliers <= 104);
 }
 
 static void test_all_outliers(void **state)
