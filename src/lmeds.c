@@ -208,9 +208,6 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
  *  - up to LO_ROUNDS rounds, stopping at the first that does not improve, so extra
  *    rounds are spent only while LO is still moving (a rough start needs 4 to 7).
  */
-#ifndef LO_STEP_ONLY
-#define LO_STEP_ONLY 1
-#endif
 #define LO_ROUNDS 8
 #define LO_SUBSETS 6
 #define LO_SIZE 14u /* two minimal samples: clean more often than larger ones */
@@ -221,10 +218,8 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                       flowcal_real *best_med, int *raw)
 {
     const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
-    flowcal_options lo = *opt;
     int round, r;
     size_t i;
-    lo.max_iterations = 1u;
     for (round = 0; round < LO_ROUNDS; round++) {
         flowcal_real sg, thr2, k2 = opt->inlier_k * opt->inlier_k;
         uint32_t nb = 0;
@@ -254,10 +249,8 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                                                    (r == 0 || below(state, nb) < LO_SIZE)));
                 mask[i] = (uint8_t)((mask[i] & 6u) | in);
             }
-            if (LO_STEP_ONLY ? flowcal_fit_step(flow, n, mask, T, &lo, wt, kappa2, best,
-                                                &cand) != FLOWCAL_OK
-                             : flowcal_fit(flow, n, mask, T, &lo, wt, kappa2, &cand, NULL) !=
-                                   FLOWCAL_OK) {
+            if (flowcal_fit_step(flow, n, mask, T, opt, wt, kappa2, best, &cand) !=
+                FLOWCAL_OK) {
                 continue;
             }
             distances(flow, n, T, &cand, wt, kappa2, scratch);
