@@ -187,25 +187,6 @@ static void test_no_output_on_failure(void **state)
     assert_true(canary_intact(g.points, sizeof g.points));
 }
 
-static void test_degenerate_flow(void **state)
-{
-    int i;
-    (void)state;
-    /* all points identical */
-    make_scene();
-    for (i = 1; i < N; i++) {
-        g.flow[i] = g.flow[0];
-    }
-    assert_int_equal(solve_n(N, sizeof g.work), FLOWCAL_ERR_DEGENERATE_DATA);
-    /* zero flow */
-    make_scene();
-    for (i = 0; i < N; i++) {
-        g.flow[i].u = 0;
-        g.flow[i].v = 0;
-    }
-    assert_int_equal(solve_n(N, sizeof g.work), FLOWCAL_ERR_DEGENERATE_DATA);
-}
-
 static void test_status_names(void **state)
 {
     int s;
@@ -233,7 +214,6 @@ int main(void)
         cmocka_unit_test(test_workspace),
         cmocka_unit_test(test_canaries_and_const_input),
         cmocka_unit_test(test_no_output_on_failure),
-        cmocka_unit_test(test_degenerate_flow),
         cmocka_unit_test(test_status_names),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,7 +1,8 @@
 /*
  * test_catalogue.c - the catalogue of degenerate and hostile inputs (issue 8): one
  * test each, with the status it must give. Noise-free unless said otherwise, so the
- * expected status is unambiguous.
+ * expected status is unambiguous. Pure rotation, the planar scene and collinear points
+ * are in test_degenerate.c, for every estimator with and without LMedS.
  */
 #include "testutil.h"
 
@@ -32,15 +33,6 @@ static flowcal_status scene_status(const scene *s, size_t n, flowcal_result *res
     return run(s, n, res);
 }
 
-static void test_pure_rotation(void **state)
-{
-    scene s = base();
-    flowcal_result r;
-    (void)state;
-    s.v[0] = s.v[1] = s.v[2] = 0;
-    assert_int_equal(scene_status(&s, 200, &r), FLOWCAL_ERR_DEGENERATE_DATA);
-}
-
 static void test_pure_forward(void **state)
 {
     scene s = base();
@@ -59,24 +51,6 @@ static void test_forward_with_axial_rotation(void **state)
     s.v[0] = s.v[1] = 0;
     s.omega[0] = s.omega[1] = 0;
     assert_int_equal(scene_status(&s, 200, &r), FLOWCAL_ERR_NO_LATERAL_MOTION);
-}
-
-static void test_planar(void **state)
-{
-    scene s = base();
-    flowcal_result r;
-    (void)state;
-    s.planar = 1;
-    assert_int_equal(scene_status(&s, 200, &r), FLOWCAL_ERR_DEGENERATE_DATA);
-}
-
-static void test_collinear(void **state)
-{
-    scene s = base();
-    flowcal_result r;
-    (void)state;
-    s.collinear = 1;
-    assert_int_equal(scene_status(&s, 200, &r), FLOWCAL_ERR_DEGENERATE_DATA);
 }
 
 static void test_identical_points(void **state)
@@ -250,11 +224,8 @@ static void test_bounded_work(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_pure_rotation),
         cmocka_unit_test(test_pure_forward),
         cmocka_unit_test(test_forward_with_axial_rotation),
-        cmocka_unit_test(test_planar),
-        cmocka_unit_test(test_collinear),
         cmocka_unit_test(test_identical_points),
         cmocka_unit_test(test_zero_flow),
         cmocka_unit_test(test_seven_and_eight_points),
