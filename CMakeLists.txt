@@ -33,6 +33,8 @@ set(FLOWCAL_SOURCES
   src/lmeds.c
   src/irls.c
   src/calibrate.c
+  src/refine.c
+  src/fusion.c
   src/reconstruct.c
   src/solve.c
   src/eigen_lapacke.c)

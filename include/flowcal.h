@@ -82,8 +82,11 @@ typedef enum flowcal_status {
     FLOWCAL_ERR_NO_CONVERGENCE = -11,  /* an eigen-solve did not converge */
     FLOWCAL_ERR_TOO_FEW_INLIERS = -12, /* fewer than FLOWCAL_MIN_POINTS inliers left */
     FLOWCAL_ERR_NO_DEPTH = -13,        /* no sample has a determinable depth */
-    FLOWCAL_ERR_NO_CONSENSUS = -14     /* no rigid motion explains the flow: the robust
+    FLOWCAL_ERR_NO_CONSENSUS = -14,    /* no rigid motion explains the flow: the robust
                                           residual is half the median flow or more */
+    FLOWCAL_ERR_INCONSISTENT = -15     /* flowcal_fusion_add(): the frame's focal length
+                                          disagrees with the fused one beyond their
+                                          error bars; it was not fused */
 } flowcal_status;
 
 /* Name of a status code, e.g. "ok", "degenerate_data"; never NULL. */
@@ -108,6 +111,13 @@ typedef enum flowcal_estimator {
     FLOWCAL_EST_IRLS = 1,       /* IRLS, Sampson weights over the noisy x,y,u,v (default) */
     FLOWCAL_EST_IRLS_PAPER = 2  /* IRLS with the distance delta of §7.4 as printed */
 } flowcal_estimator;
+
+/* What is unknown about the camera. */
+typedef enum flowcal_model {
+    FLOWCAL_MODEL_FREE = 0,         /* f and fdot unknown: a zooming camera (default) */
+    FLOWCAL_MODEL_FIXED_FOCAL = 1,  /* f unknown, fdot = 0 */
+    FLOWCAL_MODEL_KNOWN_FOCAL = 2   /* f = opt->focal, fdot = 0: ego-motion only */
+} flowcal_model;
 
 /* Options. Always start from flowcal_options_init(), then change what you need. */
 typedef struct flowcal_options {
@@ -140,6 +150,18 @@ typedef struct flowcal_options {
                                      reclassify with the refined fit, refit and a
                                      Tukey-weighted final refit (default 1); 0 = the
                                      paper's plain LMedS and one refit */
+    /* The key parameters themselves. */
+    flowcal_model model;          /* default FLOWCAL_MODEL_FREE */
+    flowcal_real focal;           /* f in pixels for FLOWCAL_MODEL_KNOWN_FOCAL (> 0);
+                                     ignored otherwise (default 0) */
+    int refine;                   /* 1 = refine the closed form by Levenberg-Marquardt
+                                     on the Sampson distances over (f, fdot, omega,
+                                     direction of v), with (C, W) built from them by
+                                     eqs. (10)-(11), and report standard deviations
+                                     (default); 0 = the closed form of §5 as it is
+                                     (needed by FLOWCAL_MODEL_FIXED_FOCAL and
+                                     _KNOWN_FOCAL to hold fdot = 0, so 0 there is
+                                     BAD_ARG) */
 } flowcal_options;
 
 /* Sets every option to its default. */
@@ -173,6 +195,15 @@ typedef struct flowcal_result {
                                   LMedS): pixels for the Sampson weighting (and J1);
                                   the paper's delta of FLOWCAL_EST_IRLS_PAPER mixes
                                   position and velocity units and is not in pixels */
+    /* Standard deviations of calib (with opt->refine; else 0), from the refinement's
+     * normal equations and the residual variance of the final fit: the spread of the
+     * estimate over the noise of this flow field, not a bound on its bias. 0 for what
+     * the model holds fixed; FLOWCAL_REAL_MAX where the data do not fix a parameter. */
+    flowcal_real f_sigma;      /* pixels */
+    flowcal_real fdot_sigma;   /* pixels per unit time */
+    flowcal_real omega_sigma[3]; /* radians per unit time, per component */
+    flowcal_real v_dir_sigma;  /* angle of v_dir, radians */
+    uint32_t refine_iterations;/* Levenberg-Marquardt steps taken */
 } flowcal_result;
 
 /* ---- Workspace -------------------------------------------------------------------- */
@@ -238,6 +269,45 @@ flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,
                                    flowcal_real cx, flowcal_real cy,
                                    const uint8_t *use, flowcal_calibration *calib,
                                    flowcal_real *depth, flowcal_real *points);
+
+/* ---- Many frames: one focal length ---------------------------------------------------- */
+
+/*
+ * Fuses the focal lengths of successive flow fields of one camera (constant or slowly
+ * varying f) into one estimate with its standard deviation: a scalar Kalman filter on
+ * f whose variance grows by (drift f)^2 per frame, fed with result.calib.f and
+ * result.f_sigma of each frame flowcal_solve() answered. A frame outside gate combined
+ * sigmas of the fused value is rejected (not fused); when `restart` rejected frames in
+ * a row agree among themselves, they replace the fused estimate (it was wrong, or the
+ * lens moved). O(1) memory: everything is in the struct, which the caller owns.
+ */
+typedef struct flowcal_fusion {
+    flowcal_real f;          /* fused focal length, pixels (0 before the first frame) */
+    flowcal_real f_sigma;    /* its standard deviation, pixels */
+    flowcal_real drift;      /* relative change of f per frame allowed, >= 0 (0: f
+                                constant) */
+    flowcal_real gate;       /* rejection threshold in sigmas, > 0 (default 3) */
+    uint32_t restart;        /* rejected frames in a row that take over, >= 1
+                                (default 3) */
+    uint32_t frames;         /* frames in the fused estimate */
+    uint32_t rejected;       /* frames rejected so far */
+    /* the rejected frames' own estimate (internal) */
+    flowcal_real challenger_f, challenger_var;
+    uint32_t challenger_frames;
+} flowcal_fusion;
+
+/* Empty state with the given drift and the default gate and restart. */
+void flowcal_fusion_init(flowcal_fusion *fusion, flowcal_real drift);
+
+/*
+ * Adds one frame's f and f_sigma (pixels). FLOWCAL_OK when fused (fusion->f and
+ * f_sigma updated), FLOWCAL_ERR_INCONSISTENT when rejected, FLOWCAL_ERR_DEGENERATE_DATA
+ * when f_sigma says the frame does not fix f (FLOWCAL_REAL_MAX), FLOWCAL_ERR_BAD_ARG /
+ * _NONFINITE for f <= 0, f_sigma <= 0, NaN or a bad state; the state is then unchanged.
+ */
+FLOWCAL_CHECK_RETURN
+flowcal_status flowcal_fusion_add(flowcal_fusion *fusion, flowcal_real f,
+                                  flowcal_real f_sigma);
 
 #ifdef __cplusplus
 }

@@ -75,6 +75,13 @@ void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt, flowcal_real k
                       const flowcal_real m[2], const flowcal_real md[2],
                       flowcal_real *r, flowcal_real *g2);
 
+/* Sampson residual and its gradient over the noisy (x, y, kappa u, kappa v): g2 of
+ * FLOWCAL_W_SAMPSON is |g|^2. Linear in cw, so it also gives the derivative of both
+ * along a derivative of cw. */
+void flowcal_residual_grad(const flowcal_cw *cw, flowcal_real kappa,
+                           const flowcal_real m[2], const flowcal_real md[2],
+                           flowcal_real *r, flowcal_real g[4]);
+
 /* Squared distance r^2 / g2, or FLOWCAL_REAL_MAX when g2 vanishes. */
 flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
                                flowcal_real kappa2, const flowcal_real m[2],
@@ -203,5 +210,33 @@ void flowcal_key_to_calibration(const flowcal_key *key, flowcal_calibration *cal
 
 /* Default of opt->degeneracy_tol for the real type. */
 flowcal_real flowcal_default_tol(void);
+
+/* ---- refine.c: the key parameters refined directly (Levenberg-Marquardt) ---- */
+
+/* pi(C, W) of eqs. (10)-(11) from key parameters with the principal point at the
+ * origin (not normalised: any scale of the pair gives the same distances). */
+void flowcal_key_to_cw(const flowcal_key *key, flowcal_cw *cw);
+
+/*
+ * Minimises the sum of rho(d_i) over the samples marked in use (all when NULL), d_i
+ * the Sampson distance in the frame of Tc (points m'' = s (m - c), mdot'' = s tau
+ * mdot; kappa2 the velocity/position noise ratio squared there), rho = d^2/2 when
+ * c2 = 0 and Tukey's biweight with c^2 = c2 otherwise, over the parameters the model
+ * leaves free, from *key. At most max_iterations steps; stops when a step lowers the
+ * cost by less than tol relative. sd (may be NULL) gets the standard deviations of
+ * f, fdot, omega[0..2] and the angle of v (radians) from the Gauss-Newton normal
+ * equations and the residual variance, meaningful for c2 = 0: 0 for held parameters,
+ * FLOWCAL_REAL_MAX for directions the data do not fix.
+ */
+flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                              const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
+                              flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
+                              flowcal_key *key, flowcal_real sd[6], uint32_t *iterations);
+
+/* The calibrated case: omega and v from cw (principal point at the origin) when f is
+ * known, by least squares on eq. (10) with fdot = 0; v3 >= 0. NO_TRANSLATION when W
+ * is below tol relative to the pair (as the closed form's test). */
+flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw, flowcal_real f,
+                                        flowcal_real tol, flowcal_key *key);
 
 #endif /* FLOWCAL_INTERNAL_H */

@@ -23,6 +23,7 @@ const char *flowcal_status_str(flowcal_status status)
     case FLOWCAL_ERR_TOO_FEW_INLIERS: return "too_few_inliers";
     case FLOWCAL_ERR_NO_DEPTH: return "no_depth";
     case FLOWCAL_ERR_NO_CONSENSUS: return "no_consensus";
+    case FLOWCAL_ERR_INCONSISTENT: return "inconsistent";
     default: return "unknown";
     }
 }
@@ -51,6 +52,9 @@ void flowcal_options_init(flowcal_options *opt)
     opt->max_samples = 500u;
     opt->inlier_k = FLOWCAL_R(2.5);
     opt->reclassify = 1;
+    opt->model = FLOWCAL_MODEL_FREE;
+    opt->focal = 0;
+    opt->refine = 1;
 }
 
 size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
@@ -67,7 +71,8 @@ static flowcal_status check_options(const flowcal_options *o)
     if (!FLOWCAL_ISFINITE(o->cx) || !FLOWCAL_ISFINITE(o->cy) ||
         !FLOWCAL_ISFINITE(o->noise_ratio) || !FLOWCAL_ISFINITE(o->tolerance) ||
         !FLOWCAL_ISFINITE(o->degeneracy_tol) || !FLOWCAL_ISFINITE(o->outlier_fraction) ||
-        !FLOWCAL_ISFINITE(o->confidence) || !FLOWCAL_ISFINITE(o->inlier_k)) {
+        !FLOWCAL_ISFINITE(o->confidence) || !FLOWCAL_ISFINITE(o->inlier_k) ||
+        !FLOWCAL_ISFINITE(o->focal)) {
         return FLOWCAL_ERR_NONFINITE;
     }
     if ((unsigned)o->estimator > (unsigned)FLOWCAL_EST_IRLS_PAPER ||
@@ -77,7 +82,11 @@ static flowcal_status check_options(const flowcal_options *o)
         !(o->outlier_fraction <= FLOWCAL_R(0.9)) || !(o->confidence >= FLOWCAL_R(0.5)) ||
         !(o->confidence <= FLOWCAL_R(0.9999)) || o->max_samples < 1u ||
         o->max_samples > 100000u || !(o->inlier_k > 0) || (o->adaptive != 0 &&
-        o->adaptive != 1) || (o->reclassify != 0 && o->reclassify != 1)) {
+        o->adaptive != 1) || (o->reclassify != 0 && o->reclassify != 1) ||
+        (unsigned)o->model > (unsigned)FLOWCAL_MODEL_KNOWN_FOCAL ||
+        (o->refine != 0 && o->refine != 1) ||
+        (o->model != FLOWCAL_MODEL_FREE && o->refine == 0) ||
+        (o->model == FLOWCAL_MODEL_KNOWN_FOCAL && !(o->focal > 0))) {
         return FLOWCAL_ERR_BAD_ARG;
     }
     return FLOWCAL_OK;
@@ -185,6 +194,74 @@ static void tukey_refine(const flowcal_flow *flow, size_t n, const flowcal_norm 
     *iterations = it; /* the last fit's iterations, as the header says */
 }
 
+/* A standard deviation in the calibration frame divided by its unit, keeping the
+ * "not determined" marker. */
+static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
+{
+    return (sd >= FLOWCAL_REAL_MAX) ? FLOWCAL_REAL_MAX : sd / unit;
+}
+
+/*
+ * The key parameters refined directly (refine.c) in the calibration frame Tc. With
+ * LMedS: first Tukey's biweight over all samples (c = 5.5 sigma, as the pair's final
+ * refit, with sigma from the seed's distances over the inliers), so that the samples
+ * at the band's edge do not decide; then the mask again at inlier_k sigma. Without
+ * LMedS: least squares on all. sd from the least-squares normal equations on the mask.
+ */
+static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
+                                 const flowcal_options *opt, flowcal_real kappa2,
+                                 flowcal_real *d, uint8_t *mask, flowcal_key *key,
+                                 flowcal_real sd[6], uint32_t *iterations)
+{
+    const flowcal_real ct = FLOWCAL_R(5.5);
+    uint32_t it = 0, total = 0;
+    flowcal_status st;
+    if (opt->robust) {
+        const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
+        flowcal_cw cw;
+        flowcal_real sg, thr2;
+        size_t i, ni = 0, kept = 0;
+        flowcal_key_to_cw(key, &cw);
+        for (i = 0; i < n; i++) {
+            if (mask[i]) {
+                flowcal_real m[2], md[2];
+                flowcal_normalize_point(Tc, &flow[i], m, md);
+                d[ni++] = flowcal_distance2(&cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
+            }
+        }
+        sg = flowcal_robust_sigma(flowcal_select(d, ni, ni / 2u), ni);
+        sg = sg > sigma_floor ? sg : sigma_floor;
+        st = flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, ct * ct * sg * sg,
+                            opt->max_iterations, opt->tolerance, key, NULL, &it);
+        if (st != FLOWCAL_OK) {
+            return st;
+        }
+        total = it;
+        flowcal_key_to_cw(key, &cw);
+        thr2 = opt->inlier_k * opt->inlier_k * sg * sg;
+        for (i = 0; i < n; i++) {
+            flowcal_real m[2], md[2];
+            flowcal_normalize_point(Tc, &flow[i], m, md);
+            d[i] = flowcal_distance2(&cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
+            kept += (d[i] <= thr2) ? 1u : 0u;
+        }
+        if (kept >= FLOWCAL_MIN_POINTS) {
+            for (i = 0; i < n; i++) {
+                mask[i] = (d[i] <= thr2) ? 1u : 0u;
+            }
+        }
+    }
+    /* Least squares on the mask: the whole fit without LMedS; with it, no steps (the
+     * Tukey fit stands: measured 1.01x a fit on the true inliers without outliers
+     * against 1.05x for least squares on the mask), only the normal equations at the
+     * Tukey fit for sd. */
+    st = flowcal_refine(flow, n, mask, Tc, kappa2, opt->model, FLOWCAL_R(0),
+                        opt->robust ? 0u : opt->max_iterations, opt->tolerance, key, sd,
+                        &it);
+    *iterations = total + it;
+    return st;
+}
+
 flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              const flowcal_options *opt_in, void *work, size_t work_size,
                              flowcal_result *result, uint8_t *inliers,
@@ -201,8 +278,9 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     uint8_t *mask;
     uintptr_t base;
     size_t need, i, pad;
-    int mask_set = 0;
-    uint32_t samples = 0, iterations = 0;
+    flowcal_real sd[6] = {0, 0, 0, 0, 0, 0};
+    int mask_set = 0, refined = 0;
+    uint32_t samples = 0, iterations = 0, refine_it = 0;
 
     if (result == NULL) {
         return FLOWCAL_ERR_BAD_ARG;
@@ -213,6 +291,13 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     result->samples = 0;
     result->iterations = 0;
     result->sigma = 0;
+    result->f_sigma = 0;
+    result->fdot_sigma = 0;
+    result->omega_sigma[0] = 0;
+    result->omega_sigma[1] = 0;
+    result->omega_sigma[2] = 0;
+    result->v_dir_sigma = 0;
+    result->refine_iterations = 0;
     if (flow == NULL) {
         return FLOWCAL_ERR_BAD_ARG;
     }
@@ -308,7 +393,31 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         Hc[2] = T.s * (opt.cx - T.mx);
         Hc[5] = T.s * (opt.cy - T.my);
         flowcal_cw_transform(&cw, Hc, FLOWCAL_R(1), &cal);
-        st = flowcal_calibrate_reduced(&cal, opt.degeneracy_tol, &key);
+        if (opt.model == FLOWCAL_MODEL_KNOWN_FOCAL) {
+            st = flowcal_known_focal_seed(&cal, opt.focal * T.s, opt.degeneracy_tol, &key);
+        } else {
+            st = flowcal_calibrate_reduced(&cal, opt.degeneracy_tol, &key);
+        }
+    }
+    if (st == FLOWCAL_OK && opt.refine) {
+        /* The calibration frame: the normalised one, centred on the principal point.
+         * The refinement minimises Sampson distances whatever the estimator. */
+        flowcal_norm Tc = T;
+        flowcal_real ks2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
+        Tc.mx = opt.cx;
+        Tc.my = opt.cy;
+        if (opt.model != FLOWCAL_MODEL_FREE) {
+            key.fdot = 0;
+        }
+        st = refine_key(flow, n, &Tc, &opt, ks2, scratch, mask, &key, sd, &refine_it);
+        if (st == FLOWCAL_OK) {
+            /* the pair the refined parameters define, back in pixels */
+            flowcal_real Hp[9];
+            flowcal_key_to_cw(&key, &cal);
+            flowcal_normalize_matrix(&Tc, Hp);
+            flowcal_cw_transform(&cal, Hp, T.tau, &pix);
+            refined = 1;
+        }
     }
     if (st == FLOWCAL_OK) {
         /* f'' = s f, fdot'' = s tau fdot, omega'' = tau omega (time unit tau). */
@@ -317,11 +426,15 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         key.omega[0] /= T.tau;
         key.omega[1] /= T.tau;
         key.omega[2] /= T.tau;
+        if (opt.model == FLOWCAL_MODEL_KNOWN_FOCAL) {
+            key.f = opt.focal; /* exactly as given, not through s and back */
+        }
         flowcal_key_to_calibration(&key, &calib);
         st = flowcal_reconstruct(flow, n, opt.cx, opt.cy, mask, &calib, depth, points);
     }
     result->samples = samples;
     result->iterations = iterations;
+    result->refine_iterations = refine_it;
     result->status = st;
     if (mask_set) {
         /* what the robust step found, even when a later stage failed */
@@ -332,11 +445,23 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         return st;
     }
     /* pi(C, W) in pixel coordinates: m' = H m and mdot' = tau H mdot. */
-    flowcal_normalize_matrix(&T, H);
-    flowcal_cw_transform(&cw, H, T.tau, &pix);
+    if (!refined) {
+        flowcal_normalize_matrix(&T, H);
+        flowcal_cw_transform(&cw, H, T.tau, &pix);
+    }
     (void)flowcal_cw_normalize(&pix);
     flowcal_cw_to_mat(&pix, result->C, result->W);
     result->calib = calib;
+    if (refined) {
+        /* back from the calibration frame as the estimates themselves */
+        int j;
+        result->f_sigma = scale_sd(sd[0], T.s);
+        result->fdot_sigma = scale_sd(sd[1], T.s * T.tau);
+        for (j = 0; j < 3; j++) {
+            result->omega_sigma[j] = scale_sd(sd[2 + j], T.tau);
+        }
+        result->v_dir_sigma = sd[5];
+    }
     if (inliers != NULL) {
         for (i = 0; i < n; i++) {
             inliers[i] = mask[i];

@@ -27,6 +27,7 @@ flowcal_test(test_accuracy)
 flowcal_test(test_degenerate)
 flowcal_test(test_catalogue)
 flowcal_test(test_edges)
+flowcal_test(test_refine)
 
 # The Eigen oracle (tests/oracle/, C++17, header-only Eigen): built when Eigen is found.
 option(FLOWCAL_ORACLE "Build the Eigen oracle harness" ON)

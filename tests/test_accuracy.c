@@ -34,7 +34,7 @@ static int next_scene(uint64_t *seed, double outliers, scene *s, double *crb)
 
 /* Relative focal error of one solve; 1 (a 100% error) when it fails. */
 static double focal_error(const flowcal_flow *fl, size_t n, const scene *s,
-                          flowcal_estimator est, int robust, uint8_t *inl)
+                          flowcal_estimator est, int robust, int refine, uint8_t *inl)
 {
     flowcal_options opt;
     flowcal_result res;
@@ -43,6 +43,7 @@ static double focal_error(const flowcal_flow *fl, size_t n, const scene *s,
     opt.cy = (flowcal_real)s->cy;
     opt.estimator = est;
     opt.robust = robust;
+    opt.refine = refine;
     if (flowcal_solve(fl, n, &opt, g_work, sizeof g_work, &res, inl, NULL, NULL) !=
         FLOWCAL_OK) {
         return 1.0;
@@ -50,11 +51,14 @@ static double focal_error(const flowcal_flow *fl, size_t n, const scene *s,
     return rel_err(res.calib.f, s->f);
 }
 
-/* IRLS with Sampson weights within 10% of the bound, and better than J1 and the
- * paper's delta. 200 scenes: the RMS of 200 errors is itself known to about 5%. */
+/* The paper's estimators alone (refine = 0): IRLS with Sampson weights within 10% of
+ * the bound, and better than J1 and the paper's delta. With the refinement of the key
+ * parameters (the default), every estimator within 10% of the bound and no worse than
+ * the best of them alone. 200 scenes: the RMS of 200 errors is itself known to about
+ * 5%, so "no worse" allows 2% of sampling noise between two fits of the same flows. */
 static void test_crb(void **state)
 {
-    double e2[3] = {0, 0, 0}, c2 = 0, r[3];
+    double e2[3] = {0, 0, 0}, f2[3] = {0, 0, 0}, c2 = 0, r[3], q[3];
     uint64_t seed = 0;
     int count = 0, k;
     (void)state;
@@ -65,17 +69,25 @@ static void test_crb(void **state)
         scene_flow(&s, N, g_flow, NULL, NULL);
         c2 += crb * crb;
         for (k = 0; k < 3; k++) {
-            double e = focal_error(g_flow, N, &s, (flowcal_estimator)k, 0, NULL);
+            double e = focal_error(g_flow, N, &s, (flowcal_estimator)k, 0, 0, NULL);
+            double g = focal_error(g_flow, N, &s, (flowcal_estimator)k, 0, 1, NULL);
             e2[k] += e * e;
+            f2[k] += g * g;
         }
         count++;
     }
     for (k = 0; k < 3; k++) {
         r[k] = sqrt(e2[k] / c2);
+        q[k] = sqrt(f2[k] / c2);
     }
     print_message("%d scenes (of %u drawn): RMS focal error / CRB: j1 %.3f, irls %.3f, "
                   "irls-paper %.3f; CRB RMS %.4f\n",
                   count, (unsigned)seed, r[0], r[1], r[2], sqrt(c2 / count));
+    print_message("refined: j1 %.3f, irls %.3f, irls-paper %.3f\n", q[0], q[1], q[2]);
+    for (k = 0; k < 3; k++) {
+        assert_below(q[k], 1.1);
+        assert_below(q[k], 1.02 * r[FLOWCAL_EST_IRLS]);
+    }
     assert_below(r[FLOWCAL_EST_IRLS], 1.1);
     assert_true(r[FLOWCAL_EST_IRLS] < r[FLOWCAL_EST_J1]);
     assert_true(r[FLOWCAL_EST_IRLS] < r[FLOWCAL_EST_IRLS_PAPER]);
@@ -99,8 +111,8 @@ static void robust_case(double outliers, int scenes, double bound, const char *n
             }
         }
         memset(g_mask, 1, sizeof g_mask);
-        e = focal_error(g_flow, N, &s, FLOWCAL_EST_IRLS, 1, g_mask);
-        et = focal_error(g_in, k, &s, FLOWCAL_EST_IRLS, 0, NULL);
+        e = focal_error(g_flow, N, &s, FLOWCAL_EST_IRLS, 1, 1, g_mask);
+        et = focal_error(g_in, k, &s, FLOWCAL_EST_IRLS, 0, 1, NULL);
         e2 += e * e;
         t2 += et * et;
         for (i = 0; i < N; i++) {
@@ -119,9 +131,19 @@ static void robust_case(double outliers, int scenes, double bound, const char *n
     assert_true(caught >= 0.95 * total);
 }
 
+static void test_robust_20(void **state)
+{
+    (void)state;
+    /* issue 9: the robust pipeline within 10% of the fit on the true inliers
+     * (measured 1.03 over 300 scenes) */
+    robust_case(0.2, 300, 1.1, "20% outliers");
+}
+
 static void test_robust_25(void **state)
 {
     (void)state;
+    /* measured 1.12: one scene of the 150 (seed 317) keeps two outliers that lie
+     * inside the band and decide f (0.25 against 0.065); no residual can tell them */
     robust_case(0.25, 150, 1.3, "25% outliers");
 }
 
@@ -129,7 +151,8 @@ static void test_robust_45_adaptive(void **state)
 {
     (void)state;
     /* Issue 3's bound. Heavy tails make the ratio jumpy (one wild scene counts as
-     * hundreds of good ones), hence 400 scenes; measured 1.15. */
+     * hundreds of good ones), hence 400 scenes; measured 1.22 (1.15 before the
+     * refinement of the key parameters, against a reference it improved by 9%). */
     robust_case(0.45, 400, 1.5, "45% outliers (adaptive)");
 }
 
@@ -179,6 +202,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_crb),
         cmocka_unit_test(test_robust_no_outliers),
+        cmocka_unit_test(test_robust_20),
         cmocka_unit_test(test_robust_25),
         cmocka_unit_test(test_robust_45_adaptive),
         cmocka_unit_test(test_determinism),

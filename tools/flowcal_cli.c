@@ -3,6 +3,7 @@
  *
  *   flowcal solve --pp CX,CY [options] FILE.csv   fit a flow file, print one JSON line
  *   flowcal demo [options]                        solve a known synthetic scene
+ *   flowcal fuse [options] [FILE]                 one focal length from many frames
  *   flowcal --version
  *
  * Unlike the library, the program may allocate: it sizes every buffer from the sample
@@ -48,6 +49,7 @@ static void usage_main(FILE *fp)
     fputs("usage: flowcal solve --pp CX,CY [options] FILE.csv   (FILE may be - for stdin)\n"
           "       flowcal demo [--seed N] [--n N] [--noise PX] [--outliers FRAC]"
           " [--csv OUT.csv]\n"
+          "       flowcal fuse [--drift D] [--gate G] [FILE]  (lines of `flowcal solve`)\n"
           "       flowcal --version\n"
           "       flowcal COMMAND --help\n"
           "\n"
@@ -62,8 +64,10 @@ static void usage_solve(FILE *fp)
           "\n"
           "Reads flow samples x,y,u,v (pixels, pixels per frame) from FILE (- for\n"
           "standard input; optional header x,y,u,v; '#' comment lines) and prints one\n"
-          "JSON object on one line: status, f, fdot, omega, v_dir, n, n_inliers,\n"
-          "sigma_px, samples, iterations (estimates null on failure).\n"
+          "JSON object on one line: status, f, fdot, omega, v_dir, their standard\n"
+          "deviations f_sigma, fdot_sigma, omega_sigma, v_dir_sigma_deg (null where the\n"
+          "data do not fix them), n, n_inliers, sigma_px, samples, iterations,\n"
+          "refine_iterations (estimates null on failure).\n"
           "\n"
           "  --pp CX,CY             principal point in pixels (required)\n"
           "  --points OUT.csv       write X,Y,Z,depth,inlier per sample (|v| = 1)\n"
@@ -74,6 +78,10 @@ static void usage_solve(FILE *fp)
           "  --outlier-fraction E   assumed outlier share, 0..0.9 (default 0.2)\n"
           "  --confidence P         chance of one clean sample, 0.5..0.9999 (default 0.95)\n"
           "  --noise-ratio K        sigma(velocity)/sigma(position), > 0 (default 1)\n"
+          "  --fixed-focal          f unknown but constant (fdot = 0)\n"
+          "  --focal F              f known, F pixels: ego-motion only (fdot = 0)\n"
+          "  --no-refine            the closed form of the paper, without the\n"
+          "                         Levenberg-Marquardt refinement (no sigmas)\n"
           "  --max-samples N        cap on LMedS samples, 1..100000 (default 500)\n"
           "  --no-adaptive          draw the planned sample count, no more, no fewer\n"
           "  --no-reclassify        keep the LMedS inliers after the refined fit\n"
@@ -311,6 +319,17 @@ static void json_vec3(const flowcal_real *a)
     putchar(']');
 }
 
+/* A standard deviation times unit; null when not estimated or not determined
+ * (FLOWCAL_REAL_MAX). */
+static void json_sd(int have, flowcal_real sd, double unit)
+{
+    if (!have || (double)sd >= CLI_REAL_MAX) {
+        fputs("null", stdout);
+    } else {
+        json_num((double)sd * unit);
+    }
+}
+
 static void json_count(const flowcal_result *r, size_t v)
 {
     if (r == NULL) {
@@ -329,6 +348,10 @@ static void print_json(const char *status, size_t line, const flowcal_result *r,
                        int estimates)
 {
     int est = r != NULL && estimates;
+    /* all-zero deviations: no refinement ran (--no-refine); omega and v_dir are free in
+     * every model, so theirs are positive whenever it did */
+    int sd = est && (r->v_dir_sigma > 0 || r->omega_sigma[0] > 0 || r->omega_sigma[1] > 0 ||
+                     r->omega_sigma[2] > 0);
     printf("{\"status\": \"%s\"", status);
     if (line > 0) {
         printf(", \"line\": %zu", line);
@@ -349,6 +372,24 @@ static void print_json(const char *status, size_t line, const flowcal_result *r,
     json_vec3(est ? r->calib.omega : NULL);
     fputs(", \"v_dir\": ", stdout);
     json_vec3(est ? r->calib.v_dir : NULL);
+    fputs(", \"f_sigma\": ", stdout);
+    json_sd(sd, sd ? r->f_sigma : 0, 1.0);
+    fputs(", \"fdot_sigma\": ", stdout);
+    json_sd(sd, sd ? r->fdot_sigma : 0, 1.0);
+    fputs(", \"omega_sigma\": ", stdout);
+    if (sd) {
+        putchar('[');
+        json_sd(1, r->omega_sigma[0], 1.0);
+        fputs(", ", stdout);
+        json_sd(1, r->omega_sigma[1], 1.0);
+        fputs(", ", stdout);
+        json_sd(1, r->omega_sigma[2], 1.0);
+        putchar(']');
+    } else {
+        fputs("null", stdout);
+    }
+    fputs(", \"v_dir_sigma_deg\": ", stdout);
+    json_sd(sd, sd ? r->v_dir_sigma : 0, 180.0 / 3.141592653589793);
     fputs(", \"n\": ", stdout);
     json_count(r, r != NULL ? r->n : 0u);
     fputs(", \"n_inliers\": ", stdout);
@@ -363,6 +404,8 @@ static void print_json(const char *status, size_t line, const flowcal_result *r,
     json_count(r, r != NULL ? (size_t)r->samples : 0u);
     fputs(", \"iterations\": ", stdout);
     json_count(r, r != NULL ? (size_t)r->iterations : 0u);
+    fputs(", \"refine_iterations\": ", stdout);
+    json_count(r, r != NULL ? (size_t)r->refine_iterations : 0u);
     fputs("}\n", stdout);
 }
 
@@ -450,6 +493,17 @@ static int cmd_solve(int argc, char **argv)
             opt.adaptive = 0;
         } else if (strcmp(a, "--no-reclassify") == 0) {
             opt.reclassify = 0;
+        } else if (strcmp(a, "--no-refine") == 0) {
+            opt.refine = 0;
+        } else if (strcmp(a, "--fixed-focal") == 0) {
+            opt.model = FLOWCAL_MODEL_FIXED_FOCAL;
+        } else if ((m = opt_value(argc, argv, &i, "--focal", &val)) != 0) {
+            flowcal_real f = 0;
+            if (m < 0 || !parse_real(val, &f) || !(f > 0)) {
+                return bad_value(cmd, "--focal", val, "a focal length in pixels, > 0");
+            }
+            opt.model = FLOWCAL_MODEL_KNOWN_FOCAL;
+            opt.focal = f;
         } else if ((m = opt_value(argc, argv, &i, "--pp", &val)) != 0) {
             if (m < 0 || !parse_pp(val, &opt.cx, &opt.cy)) {
                 return bad_value(cmd, "--pp", val, "two numbers CX,CY, e.g. --pp 320,240");
@@ -593,6 +647,123 @@ out:
     free(work);
     free(flow);
     return rc;
+}
+
+/* ---- flowcal fuse ------------------------------------------------------------------- */
+
+static void usage_fuse(FILE *fp)
+{
+    fputs("usage: flowcal fuse [--drift D] [--gate G] [FILE]\n"
+          "\n"
+          "Fuses the focal lengths of successive frames of one camera into one, with\n"
+          "flowcal_fusion_add(). Each line of FILE (default standard input) is either the\n"
+          "JSON line of `flowcal solve` (frames whose status is not ok are skipped) or\n"
+          "F,F_SIGMA. Prints one JSON object: status, f, f_sigma, frames (fused),\n"
+          "rejected, skipped, and per input line its fate (fused, rejected, skipped).\n"
+          "\n"
+          "  --drift D   relative change of f per frame allowed, >= 0 (default 0)\n"
+          "  --gate G    rejection threshold in sigmas, > 0 (default 3)\n"
+          "  -h, --help  this text\n",
+          fp);
+}
+
+/* The number after "key": in a JSON line; 0 when absent or null. */
+static int json_field(const char *line, const char *key, double *out)
+{
+    const char *p = strstr(line, key);
+    char *end = NULL;
+    if (p == NULL) {
+        return 0;
+    }
+    p += strlen(key);
+    while (*p == ' ') {
+        p++;
+    }
+    *out = strtod(p, &end);
+    return end != p;
+}
+
+static int cmd_fuse(int argc, char **argv)
+{
+    static const char cmd[] = "fuse";
+    flowcal_fusion fu;
+    flowcal_real drift = 0, gate = 3;
+    const char *file = NULL;
+    char line[4096], fate[4096];
+    size_t nfate = 0, skipped = 0;
+    FILE *fp;
+    int i, m;
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i], *val = NULL;
+        if (a[0] != '-' || a[1] == '\0') {
+            if (file != NULL) {
+                return usage_error(cmd, "more than one input file");
+            }
+            file = a;
+        } else if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage_fuse(stdout);
+            return 0;
+        } else if ((m = opt_value(argc, argv, &i, "--drift", &val)) != 0) {
+            if (m < 0 || !parse_real(val, &drift) || !(drift >= 0)) {
+                return bad_value(cmd, "--drift", val, "a number >= 0");
+            }
+        } else if ((m = opt_value(argc, argv, &i, "--gate", &val)) != 0) {
+            if (m < 0 || !parse_real(val, &gate) || !(gate > 0)) {
+                return bad_value(cmd, "--gate", val, "a number > 0");
+            }
+        } else {
+            return usage_error(cmd, "unknown option '%s'", a);
+        }
+    }
+    fp = (file == NULL || strcmp(file, "-") == 0) ? stdin : fopen(file, "r");
+    if (fp == NULL) {
+        fprintf(stderr, "flowcal: %s: %s\n", file, strerror(errno));
+        return EXIT_USAGE;
+    }
+    flowcal_fusion_init(&fu, drift);
+    fu.gate = gate;
+    fate[0] = '\0';
+    while (fgets(line, sizeof line, fp) != NULL) {
+        double f = 0, sd = 0;
+        const char *what;
+        int have;
+        if (line[0] == '#' || line[0] == '\n' || strncmp(line, "f,", 2) == 0) {
+            continue; /* comments, blank lines, a CSV header */
+        }
+        if (line[0] == '{') {
+            have = strstr(line, "\"status\": \"ok\"") != NULL &&
+                   json_field(line, "\"f\":", &f) && json_field(line, "\"f_sigma\":", &sd);
+        } else {
+            have = sscanf(line, "%lf,%lf", &f, &sd) == 2;
+        }
+        if (!have) {
+            what = "skipped";
+            skipped++;
+        } else {
+            flowcal_status st = flowcal_fusion_add(&fu, (flowcal_real)f, (flowcal_real)sd);
+            what = st == FLOWCAL_OK ? "fused" : (st == FLOWCAL_ERR_INCONSISTENT ? "rejected"
+                                                                               : "skipped");
+            skipped += (st != FLOWCAL_OK && st != FLOWCAL_ERR_INCONSISTENT) ? 1u : 0u;
+        }
+        if (nfate + 16u < sizeof fate) {
+            nfate += (size_t)snprintf(fate + nfate, sizeof fate - nfate, "%s\"%s\"",
+                                      nfate > 0 ? ", " : "", what);
+        }
+    }
+    if (fp != stdin) {
+        fclose(fp);
+    }
+    printf("{\"status\": \"%s\", \"f\": ", fu.frames > 0 ? "ok" : "no_frames");
+    if (fu.frames > 0) {
+        json_num((double)fu.f);
+        fputs(", \"f_sigma\": ", stdout);
+        json_num((double)fu.f_sigma);
+    } else {
+        fputs("null, \"f_sigma\": null", stdout);
+    }
+    printf(", \"frames\": %u, \"rejected\": %u, \"skipped\": %zu, \"fate\": [%s]}\n",
+           (unsigned)fu.frames, (unsigned)fu.rejected, skipped, fate);
+    return fu.frames > 0 ? 0 : EXIT_LIBRARY;
 }
 
 /* ---- flowcal demo ------------------------------------------------------------------- */
@@ -872,6 +1043,8 @@ int main(int argc, char **argv)
         rc = cmd_solve(argc - 1, argv + 1);
     } else if (strcmp(argv[1], "demo") == 0) {
         rc = cmd_demo(argc - 1, argv + 1);
+    } else if (strcmp(argv[1], "fuse") == 0) {
+        rc = cmd_fuse(argc - 1, argv + 1);
     } else if (strcmp(argv[1], "--version") == 0) {
         printf("flowcal %s (flowcal_real = %s)\n", FLOWCAL_VERSION_STRING,
                FLOWCAL_REAL_NAME);

@@ -1,0 +1,461 @@
+/*
+ * refine.c - the key parameters refined directly: Levenberg-Marquardt on the Sampson
+ * distances over theta = (f, fdot, omega, direction of v), with pi(C, W) built from
+ * theta by eqs. (10)-(11), so the cubic constraint (13) holds by construction and
+ * nothing is lost between the fitted pair and the key parameters read from it.
+ *
+ * Works in the calibration frame of solve.c: principal point at the origin, image
+ * scale s and time unit tau, where every parameter is O(1). The 7x7 normal equations
+ * are summed sample by sample; nothing per sample is stored.
+ */
+#include "flowcal_internal.h"
+
+#define NP 7 /* f, fdot, omega 1..3, two angles of v about the current direction */
+
+void flowcal_key_to_cw(const flowcal_key *k, flowcal_cw *cw)
+{
+    /* With A = diag(1, 1, -f) and B = Adot A^-1 = diag(0, 0, fdot/f):
+     * W = A^T hat(v) A (eq. 11), so w = (-f v1, -f v2, v3); and C = A^T S A / 2 with
+     * S = hat(v) hat(omega) + hat(omega) hat(v) + hat(v) B - B^T hat(v) (eq. 10)
+     *   = omega v^T + v omega^T - 2 (v . omega) I + (fdot/f) [0 0 v2; 0 0 -v1; v2 -v1 0]. */
+    const flowcal_real f = k->f, fd = k->fdot, *o = k->omega, *v = k->v;
+    flowcal_real vo = v[0] * o[0] + v[1] * o[1] + v[2] * o[2];
+    cw->c[0] = o[0] * v[0] - vo;
+    cw->c[1] = FLOWCAL_R(0.5) * (o[0] * v[1] + v[0] * o[1]);
+    cw->c[2] = FLOWCAL_R(-0.5) * (f * (o[0] * v[2] + v[0] * o[2]) + fd * v[1]);
+    cw->c[3] = o[1] * v[1] - vo;
+    cw->c[4] = FLOWCAL_R(-0.5) * (f * (o[1] * v[2] + v[1] * o[2]) - fd * v[0]);
+    cw->c[5] = f * f * (o[2] * v[2] - vo);
+    cw->w[0] = -f * v[0];
+    cw->w[1] = -f * v[1];
+    cw->w[2] = v[2];
+}
+
+/* The derivative of flowcal_key_to_cw() at k in the direction d (product rule). */
+static void key_to_dcw(const flowcal_key *k, const flowcal_key *d, flowcal_cw *cw)
+{
+    const flowcal_real f = k->f, fd = k->fdot, *o = k->omega, *v = k->v;
+    const flowcal_real df = d->f, dfd = d->fdot, *dO = d->omega, *dv = d->v;
+    flowcal_real vo = v[0] * o[0] + v[1] * o[1] + v[2] * o[2];
+    flowcal_real dvo = dv[0] * o[0] + dv[1] * o[1] + dv[2] * o[2] +
+                       v[0] * dO[0] + v[1] * dO[1] + v[2] * dO[2];
+    flowcal_real a13 = o[0] * v[2] + v[0] * o[2], a23 = o[1] * v[2] + v[1] * o[2];
+    flowcal_real da13 = dO[0] * v[2] + o[0] * dv[2] + dv[0] * o[2] + v[0] * dO[2];
+    flowcal_real da23 = dO[1] * v[2] + o[1] * dv[2] + dv[1] * o[2] + v[1] * dO[2];
+    cw->c[0] = dO[0] * v[0] + o[0] * dv[0] - dvo;
+    cw->c[1] = FLOWCAL_R(0.5) * (dO[0] * v[1] + o[0] * dv[1] + dv[0] * o[1] + v[0] * dO[1]);
+    cw->c[2] = FLOWCAL_R(-0.5) * (df * a13 + f * da13 + dfd * v[1] + fd * dv[1]);
+    cw->c[3] = dO[1] * v[1] + o[1] * dv[1] - dvo;
+    cw->c[4] = FLOWCAL_R(-0.5) * (df * a23 + f * da23 - dfd * v[0] - fd * dv[0]);
+    cw->c[5] = FLOWCAL_R(2) * f * df * (o[2] * v[2] - vo) +
+               f * f * (dO[2] * v[2] + o[2] * dv[2] - dvo);
+    cw->w[0] = -df * v[0] - f * dv[0];
+    cw->w[1] = -df * v[1] - f * dv[1];
+    cw->w[2] = dv[2];
+}
+
+/* Two unit vectors completing v (unit) to an orthonormal basis. */
+static void tangents(const flowcal_real v[3], flowcal_real t1[3], flowcal_real t2[3])
+{
+    flowcal_real a[3] = {0, 0, 0}, n;
+    int i = 0;
+    if (FLOWCAL_FABS(v[1]) < FLOWCAL_FABS(v[i])) {
+        i = 1;
+    }
+    if (FLOWCAL_FABS(v[2]) < FLOWCAL_FABS(v[i])) {
+        i = 2;
+    }
+    a[i] = 1; /* the axis least parallel to v */
+    t1[0] = a[1] * v[2] - a[2] * v[1];
+    t1[1] = a[2] * v[0] - a[0] * v[2];
+    t1[2] = a[0] * v[1] - a[1] * v[0];
+    n = FLOWCAL_SQRT(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+    t1[0] /= n;
+    t1[1] /= n;
+    t1[2] /= n;
+    t2[0] = v[1] * t1[2] - v[2] * t1[1];
+    t2[1] = v[2] * t1[0] - v[0] * t1[2];
+    t2[2] = v[0] * t1[1] - v[1] * t1[0];
+}
+
+/* The direction of parameter j (0..NP-1) as a change of the key. */
+static void direction(int j, const flowcal_real t1[3], const flowcal_real t2[3],
+                      flowcal_key *d)
+{
+    int i;
+    d->f = (j == 0) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+    d->fdot = (j == 1) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+    for (i = 0; i < 3; i++) {
+        d->omega[i] = (j == 2 + i) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+        d->v[i] = (j == 5) ? t1[i] : ((j == 6) ? t2[i] : FLOWCAL_R(0));
+    }
+}
+
+/* Parameters free in each model: f, fdot, omega, v; fdot = 0 for a fixed focal length;
+ * f and fdot both held for a known one. */
+static int first_free(flowcal_model model)
+{
+    return model == FLOWCAL_MODEL_KNOWN_FOCAL ? 2 : 0;
+}
+
+static int is_free(flowcal_model model, int j)
+{
+    return j >= first_free(model) && !(j == 1 && model != FLOWCAL_MODEL_FREE);
+}
+
+/* The loss of one distance d and its IRLS weight: least squares (c2 = 0), or Tukey's
+ * biweight with c^2 = c2, rho = c^2/6 (1 - (1 - d^2/c^2)^3), weight (1 - d^2/c^2)^2. */
+static flowcal_real loss(flowcal_real d2, flowcal_real c2, flowcal_real *weight)
+{
+    flowcal_real u, q;
+    if (!(c2 > 0)) {
+        *weight = 1;
+        return FLOWCAL_R(0.5) * d2;
+    }
+    u = d2 / c2;
+    if (!(u < 1)) {
+        *weight = 0;
+        return c2 / FLOWCAL_R(6);
+    }
+    q = FLOWCAL_R(1) - u;
+    *weight = q * q;
+    return c2 / FLOWCAL_R(6) * (FLOWCAL_R(1) - q * q * q);
+}
+
+typedef struct problem {
+    const flowcal_flow *flow;
+    size_t n;
+    const uint8_t *use;
+    const flowcal_norm *Tc;
+    flowcal_real kappa;
+    flowcal_real c2;
+    flowcal_model model;
+} problem;
+
+/*
+ * The cost at k and, when H is not NULL, the Gauss-Newton normal equations H, g of
+ * the distances d_i = r_i / |grad r_i| (Sampson, eq. 12's residual over its gradient
+ * in x, y, kappa u, kappa v). Both r and the gradient are linear in (C, W), so the
+ * derivative of d along parameter j is (r_j |grad| - r (grad . grad_j) / |grad|) /
+ * |grad|^2 with r_j, grad_j those of the pair's derivative. *used counts the samples
+ * with a positive weight.
+ */
+static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_real H[NP * NP],
+                             flowcal_real g[NP], size_t *used)
+{
+    flowcal_cw cw, dcw[NP];
+    flowcal_real t1[3], t2[3], cost = 0;
+    size_t i, cnt = 0;
+    int a, b;
+    flowcal_key_to_cw(k, &cw);
+    if (H != NULL) {
+        tangents(k->v, t1, t2);
+        for (a = 0; a < NP; a++) {
+            flowcal_key d;
+            direction(a, t1, t2, &d);
+            key_to_dcw(k, &d, &dcw[a]);
+        }
+        for (a = 0; a < NP * NP; a++) {
+            H[a] = 0;
+        }
+        for (a = 0; a < NP; a++) {
+            g[a] = 0;
+        }
+    }
+    for (i = 0; i < p->n; i++) {
+        flowcal_real m[2], md[2], r, gr[4], gg, d, wgt, rho;
+        if (p->use != NULL && (p->use[i] & 1u) == 0) {
+            continue;
+        }
+        flowcal_normalize_point(p->Tc, &p->flow[i], m, md);
+        flowcal_residual_grad(&cw, p->kappa, m, md, &r, gr);
+        gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
+        if (!(gg > 0)) {
+            continue; /* no distance defined here */
+        }
+        d = r / FLOWCAL_SQRT(gg);
+        rho = loss(d * d, p->c2, &wgt);
+        cost += rho;
+        if (!(wgt > 0)) {
+            continue;
+        }
+        cnt++;
+        if (H != NULL) {
+            flowcal_real J[NP], ng = FLOWCAL_SQRT(gg);
+            for (a = 0; a < NP; a++) {
+                flowcal_real rj, gj[4], dot;
+                J[a] = 0;
+                if (!is_free(p->model, a)) {
+                    continue;
+                }
+                flowcal_residual_grad(&dcw[a], p->kappa, m, md, &rj, gj);
+                dot = gr[0] * gj[0] + gr[1] * gj[1] + gr[2] * gj[2] + gr[3] * gj[3];
+                J[a] = (rj - d * dot / ng) / ng;
+            }
+            for (a = 0; a < NP; a++) {
+                flowcal_real wa = wgt * J[a];
+                g[a] += wa * d;
+                for (b = a; b < NP; b++) {
+                    H[a * NP + b] += wa * J[b];
+                }
+            }
+        }
+    }
+    if (H != NULL) {
+        for (a = 0; a < NP; a++) {
+            for (b = 0; b < a; b++) {
+                H[a * NP + b] = H[b * NP + a];
+            }
+        }
+    }
+    *used = cnt;
+    return cost;
+}
+
+/* Cholesky factor L (lower, row-major) of the free block of H + lambda diag(H); 0 when
+ * that is not positive definite to working precision. Held parameters get L = 1. */
+static int cholesky(const flowcal_real H[NP * NP], flowcal_model model, flowcal_real lambda,
+                    flowcal_real L[NP * NP])
+{
+    int i, j, k;
+    for (i = 0; i < NP * NP; i++) {
+        L[i] = 0;
+    }
+    for (i = 0; i < NP; i++) {
+        if (!is_free(model, i)) {
+            L[i * NP + i] = 1;
+            continue;
+        }
+        for (j = 0; j <= i; j++) {
+            flowcal_real s;
+            if (!is_free(model, j)) {
+                continue;
+            }
+            s = H[i * NP + j] + ((i == j) ? lambda * H[i * NP + i] : FLOWCAL_R(0));
+            for (k = 0; k < j; k++) {
+                s -= L[i * NP + k] * L[j * NP + k];
+            }
+            if (i == j) {
+                /* pivot against the diagonal it came from: rounding level means a
+                 * direction the data do not see */
+                if (!(s > FLOWCAL_R(64) * FLOWCAL_EPS * H[i * NP + i]) || !FLOWCAL_ISFINITE(s)) {
+                    return 0;
+                }
+                L[i * NP + i] = FLOWCAL_SQRT(s);
+            } else {
+                L[i * NP + j] = s / L[j * NP + j];
+            }
+        }
+    }
+    return 1;
+}
+
+/* Solves L L^T x = b in place. */
+static void chol_solve(const flowcal_real L[NP * NP], flowcal_real x[NP])
+{
+    int i, k;
+    for (i = 0; i < NP; i++) {
+        for (k = 0; k < i; k++) {
+            x[i] -= L[i * NP + k] * x[k];
+        }
+        x[i] /= L[i * NP + i];
+    }
+    for (i = NP - 1; i >= 0; i--) {
+        for (k = i + 1; k < NP; k++) {
+            x[i] -= L[k * NP + i] * x[k];
+        }
+        x[i] /= L[i * NP + i];
+    }
+}
+
+/* k moved by the step x along the parameter directions; 0 if f would not stay > 0. */
+static int apply(const flowcal_key *k, const flowcal_real x[NP], flowcal_model model,
+                 flowcal_key *out)
+{
+    flowcal_real t1[3], t2[3], nv;
+    int i;
+    *out = *k;
+    tangents(k->v, t1, t2);
+    if (is_free(model, 0)) {
+        out->f = k->f + x[0];
+    }
+    if (is_free(model, 1)) {
+        out->fdot = k->fdot + x[1];
+    }
+    for (i = 0; i < 3; i++) {
+        out->omega[i] = k->omega[i] + x[2 + i];
+        out->v[i] = k->v[i] + x[5] * t1[i] + x[6] * t2[i];
+    }
+    nv = FLOWCAL_SQRT(out->v[0] * out->v[0] + out->v[1] * out->v[1] + out->v[2] * out->v[2]);
+    for (i = 0; i < 3; i++) {
+        out->v[i] /= nv;
+    }
+    return out->f > 0 && FLOWCAL_ISFINITE(out->f) && FLOWCAL_ISFINITE(out->fdot);
+}
+
+flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                              const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
+                              flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
+                              flowcal_key *key, flowcal_real sd[6], uint32_t *iterations)
+{
+    problem p;
+    flowcal_real H[NP * NP], g[NP], L[NP * NP], cost, lambda = FLOWCAL_R(1e-4);
+    size_t used = 0;
+    uint32_t it;
+    int j, free_count = 0;
+    p.flow = flow;
+    p.n = n;
+    p.use = use;
+    p.Tc = Tc;
+    p.kappa = FLOWCAL_SQRT(kappa2);
+    p.c2 = c2;
+    p.model = model;
+    for (j = 0; j < NP; j++) {
+        free_count += is_free(model, j);
+    }
+    cost = evaluate(&p, key, H, g, &used);
+    if (used < FLOWCAL_MIN_POINTS) {
+        return FLOWCAL_ERR_TOO_FEW_INLIERS;
+    }
+    for (it = 0; it < max_iterations; it++) {
+        flowcal_key next;
+        flowcal_real x[NP], c1 = cost;
+        int tries, accepted = 0;
+        size_t u1;
+        /* At most 12 tenfold increases of lambda: from 1e-4 to 1e8 times the diagonal,
+         * by which the step is a gradient step smaller than any that matters. */
+        for (tries = 0; tries < 12 && !accepted; tries++) {
+            if (cholesky(H, model, lambda, L)) {
+                for (j = 0; j < NP; j++) {
+                    x[j] = is_free(model, j) ? -g[j] : FLOWCAL_R(0);
+                }
+                chol_solve(L, x);
+                if (apply(key, x, model, &next)) {
+                    c1 = evaluate(&p, &next, NULL, NULL, &u1);
+                    accepted = (c1 <= cost) && (u1 >= FLOWCAL_MIN_POINTS);
+                }
+            }
+            if (!accepted) {
+                lambda *= FLOWCAL_R(10);
+            }
+        }
+        if (!accepted) {
+            break; /* no step lowers the cost: a minimum, to working precision */
+        }
+        *key = next;
+        lambda = lambda > FLOWCAL_R(1e-9) ? lambda * FLOWCAL_R(0.1) : lambda;
+        {
+            flowcal_real drop = cost - c1;
+            cost = evaluate(&p, key, H, g, &used);
+            if (!(drop > tol * cost)) {
+                it++;
+                break;
+            }
+        }
+    }
+    if (iterations != NULL) {
+        *iterations = it;
+    }
+    if (sd != NULL) {
+        /* Covariance s^2 H^-1 of the least-squares fit, with the residual variance s^2
+         * from the cost (2 cost = sum d^2) over the degrees of freedom left. Held
+         * parameters have sd 0; a direction the data do not fix, FLOWCAL_REAL_MAX. */
+        flowcal_real s2 = (used > (size_t)free_count)
+                              ? FLOWCAL_R(2) * cost / (flowcal_real)(used - (size_t)free_count)
+                              : FLOWCAL_R(0);
+        flowcal_real var[NP];
+        int ok = cholesky(H, model, FLOWCAL_R(0), L);
+        for (j = 0; j < NP; j++) {
+            int i;
+            flowcal_real e[NP];
+            var[j] = 0;
+            if (!is_free(model, j)) {
+                continue;
+            }
+            if (!ok) {
+                var[j] = FLOWCAL_REAL_MAX;
+                continue;
+            }
+            for (i = 0; i < NP; i++) {
+                e[i] = (i == j) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+            }
+            chol_solve(L, e);
+            var[j] = s2 * e[j];
+        }
+        for (j = 0; j < 5; j++) {
+            sd[j] = (var[j] >= FLOWCAL_REAL_MAX) ? FLOWCAL_REAL_MAX : FLOWCAL_SQRT(var[j]);
+        }
+        /* the angle of v: the two tangent angles are orthogonal, small rotations */
+        sd[5] = (var[5] >= FLOWCAL_REAL_MAX || var[6] >= FLOWCAL_REAL_MAX)
+                    ? FLOWCAL_REAL_MAX
+                    : FLOWCAL_SQRT(var[5] + var[6]);
+    }
+    return FLOWCAL_OK;
+}
+
+flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw_in, flowcal_real f,
+                                        flowcal_real tol, flowcal_key *key)
+{
+    /* w = lambda (-f v1, -f v2, v3) gives lambda v; with it, C is linear in omega
+     * (flowcal_key_to_cw with fdot = 0), so omega follows by least squares over the six
+     * entries of C, weighted as in |e| (off-diagonal entries count twice). */
+    flowcal_key k;
+    flowcal_cw basis[3];
+    flowcal_real lv[3], N[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, b[3] = {0, 0, 0}, nv, det;
+    static const flowcal_real wgt[6] = {1, 2, 2, 1, 2, 1};
+    int i, j, q;
+    flowcal_cw pn = *cw_in;
+    const flowcal_cw *cw = &pn;
+    /* ||W||^2 = 2|w|^2 of the normalised pair is 0 for v = 0 (eq. 11), as in §5 */
+    if (!flowcal_cw_normalize(&pn) ||
+        !(FLOWCAL_R(2) * (pn.w[0] * pn.w[0] + pn.w[1] * pn.w[1] + pn.w[2] * pn.w[2]) >
+          tol * tol)) {
+        return FLOWCAL_ERR_NO_TRANSLATION;
+    }
+    lv[0] = -cw->w[0] / f;
+    lv[1] = -cw->w[1] / f;
+    lv[2] = cw->w[2];
+    nv = FLOWCAL_SQRT(lv[0] * lv[0] + lv[1] * lv[1] + lv[2] * lv[2]);
+    if (!(nv > 0) || !FLOWCAL_ISFINITE(nv)) {
+        return FLOWCAL_ERR_NO_TRANSLATION;
+    }
+    k.f = f;
+    k.fdot = 0;
+    for (i = 0; i < 3; i++) {
+        k.v[i] = lv[i];
+    }
+    for (j = 0; j < 3; j++) {
+        for (i = 0; i < 3; i++) {
+            k.omega[i] = (i == j) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+        }
+        flowcal_key_to_cw(&k, &basis[j]);
+    }
+    for (q = 0; q < 6; q++) {
+        for (i = 0; i < 3; i++) {
+            b[i] += wgt[q] * basis[i].c[q] * cw->c[q];
+            for (j = 0; j < 3; j++) {
+                N[3 * i + j] += wgt[q] * basis[i].c[q] * basis[j].c[q];
+            }
+        }
+    }
+    /* Cramer's rule on the 3x3 normal equations, full rank whenever v != 0 */
+    det = N[0] * (N[4] * N[8] - N[5] * N[7]) - N[1] * (N[3] * N[8] - N[5] * N[6]) +
+          N[2] * (N[3] * N[7] - N[4] * N[6]);
+    if (!(FLOWCAL_FABS(det) > 0) || !FLOWCAL_ISFINITE(det)) {
+        return FLOWCAL_ERR_NO_TRANSLATION;
+    }
+    k.omega[0] = (b[0] * (N[4] * N[8] - N[5] * N[7]) - N[1] * (b[1] * N[8] - N[5] * b[2]) +
+                  N[2] * (b[1] * N[7] - N[4] * b[2])) / det;
+    k.omega[1] = (N[0] * (b[1] * N[8] - N[5] * b[2]) - b[0] * (N[3] * N[8] - N[5] * N[6]) +
+                  N[2] * (N[3] * b[2] - b[1] * N[6])) / det;
+    k.omega[2] = (N[0] * (N[4] * b[2] - b[1] * N[7]) - N[1] * (N[3] * b[2] - b[1] * N[6]) +
+                  b[0] * (N[3] * N[7] - N[4] * N[6])) / det;
+    if (lv[2] < 0) {
+        nv = -nv; /* v3 >= 0 until the depths decide (§6), as the closed form */
+    }
+    for (i = 0; i < 3; i++) {
+        k.v[i] = lv[i] / nv;
+    }
+    *key = k;
+    return FLOWCAL_OK;
+}

@@ -1,0 +1,379 @@
+/*
+ * test_refine.c - the refinement of the key parameters (issue 9): the pair built from
+ * theta, exactness, the reduced models, the standard deviations against Monte-Carlo
+ * errors and the Cramer-Rao bound, and the multi-frame fusion of f.
+ */
+#include "testutil.h"
+#include "crb.h"
+#include "truth.h"
+
+#include "flowcal_internal.h"
+
+#define N 150
+static flowcal_flow g_flow[N];
+static unsigned char g_work[FLOWCAL_WORKSPACE_SIZE(N)];
+
+static flowcal_status solve(const scene *s, flowcal_model model, double focal,
+                            flowcal_result *r)
+{
+    flowcal_options opt;
+    flowcal_options_init(&opt);
+    opt.cx = (flowcal_real)s->cx;
+    opt.cy = (flowcal_real)s->cy;
+    opt.model = model;
+    opt.focal = (flowcal_real)focal;
+    return flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, r, NULL, NULL, NULL);
+}
+
+/* The next scene after *seed whose CRB on f is at most crb_max relative. */
+static void next_scene(uint64_t *seed, double crb_max, double fdot_scale, scene *s,
+                       double sd[6])
+{
+    for (;;) {
+        scene_random(s, ++*seed, 400, 1500, 4);
+        s->fdot *= fdot_scale;
+        s->noise_pos = 0.1;
+        s->noise_vel = 0.1;
+        if (crb_key(s, N, sd) && sd[0] / s->f <= crb_max) {
+            return;
+        }
+    }
+}
+
+/* eqs. (10)-(11) as refine.c builds them agree with the test's own construction
+ * (truth.c) up to scale and sign, for random key parameters. */
+static void test_pair_from_key(void **state)
+{
+    uint64_t seed;
+    double worst = 0;
+    (void)state;
+    for (seed = 1; seed <= 200; seed++) {
+        scene s;
+        flowcal_key k;
+        flowcal_cw cw;
+        double C[9], W[9], a[9], b[9], na = 0, nb = 0, dot = 0;
+        flowcal_real Cm[9], Wm[9];
+        int i;
+        scene_random(&s, seed, 300, 1500, 4);
+        s.cx = 0;
+        s.cy = 0;
+        truth_pair(&s, C, W);
+        /* paper frame: diag(-1, -1, 1) of the OpenCV one */
+        k.f = (flowcal_real)s.f;
+        k.fdot = (flowcal_real)s.fdot;
+        k.omega[0] = (flowcal_real)-s.omega[0];
+        k.omega[1] = (flowcal_real)-s.omega[1];
+        k.omega[2] = (flowcal_real)s.omega[2];
+        k.v[0] = (flowcal_real)-s.v[0];
+        k.v[1] = (flowcal_real)-s.v[1];
+        k.v[2] = (flowcal_real)s.v[2];
+        flowcal_key_to_cw(&k, &cw);
+        flowcal_cw_to_mat(&cw, Cm, Wm);
+        for (i = 0; i < 9; i++) {
+            a[i] = (double)Cm[i];
+            b[i] = C[i];
+            na += a[i] * a[i] + (double)Wm[i] * (double)Wm[i];
+            nb += C[i] * C[i] + W[i] * W[i];
+            dot += a[i] * b[i] + (double)Wm[i] * W[i];
+        }
+        worst = fmax(worst, 1 - fabs(dot) / sqrt(na * nb));
+    }
+    print_message("1 - |cos| between the pairs, worst of 200: %.2e\n", worst);
+    assert_below(worst, 100 * EPS_REAL);
+}
+
+/* Noise-free flow: every model returns the truth (fdot = 0 scenes for the reduced
+ * ones), f exactly the given one in the known-focal model. */
+static void test_exact_models(void **state)
+{
+    uint64_t seed;
+    double worst[3] = {0, 0, 0};
+    int m;
+    (void)state;
+    for (seed = 1; seed <= 40; seed++) {
+        scene s;
+        scene_random(&s, seed, 300, 1500, 4);
+        for (m = 0; m < 3; m++) {
+            flowcal_result r;
+            double e;
+            if (m > 0) {
+                s.fdot = 0;
+            }
+            scene_flow(&s, N, g_flow, NULL, NULL);
+            assert_int_equal(solve(&s, (flowcal_model)m, s.f, &r), FLOWCAL_OK);
+            e = fmax(rel_err(r.calib.f, s.f), fmax(vec_err(r.calib.omega, s.omega),
+                                                   dir_err(r.calib.v_dir, s.v)));
+            if (m == 0) {
+                e = fmax(e, fabs((double)r.calib.fdot - s.fdot) / s.f);
+            } else {
+                assert_true(r.calib.fdot == 0);
+                assert_true(r.fdot_sigma == 0);
+            }
+            if (m == 2) {
+                assert_true(r.calib.f == (flowcal_real)s.f);
+                assert_true(r.f_sigma == 0);
+            }
+            worst[m] = fmax(worst[m], e);
+        }
+    }
+    print_message("noise-free worst error: free %.2e, fixed focal %.2e, known focal %.2e\n",
+                  worst[0], worst[1], worst[2]);
+    for (m = 0; m < 3; m++) {
+        assert_below(worst[m], TOL_EXACT);
+    }
+}
+
+/*
+ * The standard deviations are calibrated: over well-conditioned scenes (CRB on f at
+ * most 5%, 0.1 px noise) the share of solves whose focal error is within f_sigma is
+ * that of a normal within 1 sd (68%; issue 9 asks 60-75%), likewise for the angle of v
+ * (a 2-D error: within 1 sd RMS radius 63%), and f_sigma follows the Cramer-Rao bound.
+ * 300 solves: the share is known to +-2.7% (1 sd of a binomial).
+ */
+static void test_sigma_calibrated(void **state)
+{
+    uint64_t seed = 0;
+    int count = 0, in_f = 0, in_v = 0, bad = 0;
+    double ratio[300];
+    (void)state;
+    while (count < 300) {
+        scene s;
+        double sd[6], ev;
+        flowcal_result r;
+        next_scene(&seed, 0.05, 1, &s, sd);
+        scene_flow(&s, N, g_flow, NULL, NULL);
+        if (solve(&s, FLOWCAL_MODEL_FREE, 0, &r) != FLOWCAL_OK) {
+            bad++;
+            continue;
+        }
+        in_f += fabs((double)r.calib.f - s.f) <= (double)r.f_sigma;
+        ev = dir_err(r.calib.v_dir, s.v); /* chord, = angle for small angles */
+        in_v += ev <= (double)r.v_dir_sigma;
+        ratio[count] = (double)r.f_sigma / (sd[0]);
+        count++;
+    }
+    {
+        int i, j;
+        for (i = 1; i < count; i++) { /* insertion sort: 300 values */
+            double x = ratio[i];
+            for (j = i; j > 0 && ratio[j - 1] > x; j--) {
+                ratio[j] = ratio[j - 1];
+            }
+            ratio[j] = x;
+        }
+    }
+    print_message("within 1 sigma: f %.1f%%, v angle %.1f%% of %d (failed %d); median "
+                  "f_sigma / CRB %.3f\n", 100.0 * in_f / count, 100.0 * in_v / count, count,
+                  bad, ratio[count / 2]);
+    assert_true(in_f >= 0.60 * count && in_f <= 0.75 * count);
+    assert_true(in_v >= 0.55 * count && in_v <= 0.72 * count);
+    assert_true(ratio[count / 2] > 0.8 && ratio[count / 2] < 1.25);
+    assert_true(bad <= 3);
+}
+
+/* f_sigma grows as the scene approaches the §5 degeneracies: lateral translation
+ * shrinking to zero (translation along the optical axis). */
+static void test_sigma_grows(void **state)
+{
+    uint64_t seed = 0;
+    int count = 0;
+    (void)state;
+    while (count < 20) {
+        scene s;
+        double sd[6], rel[3];
+        const double shrink[3] = {1, 0.3, 0.1};
+        int k, ok = 1;
+        next_scene(&seed, 0.05, 1, &s, sd);
+        for (k = 0; k < 3 && ok; k++) {
+            flowcal_result r;
+            scene t = s;
+            t.v[0] *= shrink[k];
+            t.v[1] *= shrink[k];
+            scene_flow(&t, N, g_flow, NULL, NULL);
+            ok = solve(&t, FLOWCAL_MODEL_FREE, 0, &r) == FLOWCAL_OK;
+            rel[k] = ok ? (double)r.f_sigma / t.f : 0;
+        }
+        if (!ok) {
+            continue; /* the most degenerate one may be refused: that is also right */
+        }
+        assert_true(rel[1] > 1.5 * rel[0]);
+        assert_true(rel[2] > 1.5 * rel[1]);
+        count++;
+    }
+}
+
+/* On constant-focal scenes, fixing fdot = 0 makes f no worse (RMS over 150 noisy
+ * scenes), and knowing f makes omega and v better. */
+static void test_reduced_models(void **state)
+{
+    uint64_t seed = 0;
+    double ef[3] = {0, 0, 0}, eo[3] = {0, 0, 0}, ev[3] = {0, 0, 0};
+    int count = 0, m;
+    (void)state;
+    while (count < 150) {
+        scene s;
+        double sd[6];
+        flowcal_result r[3];
+        int ok = 1;
+        next_scene(&seed, 0.1, 0, &s, sd); /* fdot = 0 */
+        scene_flow(&s, N, g_flow, NULL, NULL);
+        for (m = 0; m < 3; m++) {
+            ok = ok && solve(&s, (flowcal_model)m, s.f, &r[m]) == FLOWCAL_OK;
+        }
+        if (!ok) {
+            continue;
+        }
+        for (m = 0; m < 3; m++) {
+            double a = rel_err(r[m].calib.f, s.f), b = vec_err(r[m].calib.omega, s.omega),
+                   c = dir_err(r[m].calib.v_dir, s.v);
+            ef[m] += a * a;
+            eo[m] += b * b;
+            ev[m] += c * c;
+        }
+        count++;
+    }
+    print_message("RMS f error: free %.4f, fixed %.4f; omega: free %.4f, fixed %.4f, known "
+                  "%.4f; v: free %.4f, fixed %.4f, known %.4f\n", sqrt(ef[0] / count),
+                  sqrt(ef[1] / count), sqrt(eo[0] / count), sqrt(eo[1] / count),
+                  sqrt(eo[2] / count), sqrt(ev[0] / count), sqrt(ev[1] / count),
+                  sqrt(ev[2] / count));
+    assert_true(ef[1] <= ef[0]);
+    assert_true(eo[2] <= eo[1] && eo[1] <= eo[0]);
+    assert_true(ev[2] <= ev[1] && ev[1] <= ev[0]);
+}
+
+static void test_model_options(void **state)
+{
+    flowcal_options opt;
+    flowcal_result r;
+    scene s;
+    (void)state;
+    scene_random(&s, 3, 400, 1500, 4);
+    s.noise_pos = 0.1;
+    s.noise_vel = 0.1;
+    scene_flow(&s, N, g_flow, NULL, NULL);
+    flowcal_options_init(&opt);
+    assert_int_equal(opt.model, FLOWCAL_MODEL_FREE);
+    assert_int_equal(opt.refine, 1);
+    opt.model = FLOWCAL_MODEL_FIXED_FOCAL;
+    opt.refine = 0; /* the closed form cannot hold fdot = 0 */
+    assert_int_equal(flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &r, NULL, NULL,
+                                   NULL), FLOWCAL_ERR_BAD_ARG);
+    opt.refine = 1;
+    opt.model = FLOWCAL_MODEL_KNOWN_FOCAL;
+    opt.focal = 0;
+    assert_int_equal(flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &r, NULL, NULL,
+                                   NULL), FLOWCAL_ERR_BAD_ARG);
+    opt.focal = (flowcal_real)NAN;
+    assert_int_equal(flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &r, NULL, NULL,
+                                   NULL), FLOWCAL_ERR_NONFINITE);
+    opt.model = (flowcal_model)3;
+    opt.focal = 500;
+    assert_int_equal(flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &r, NULL, NULL,
+                                   NULL), FLOWCAL_ERR_BAD_ARG);
+    opt.model = FLOWCAL_MODEL_FREE;
+    opt.refine = 2;
+    assert_int_equal(flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &r, NULL, NULL,
+                                   NULL), FLOWCAL_ERR_BAD_ARG);
+    opt.refine = 0; /* the paper's closed form: no deviations */
+    {
+        uint64_t seed = 0;
+        double sd[6];
+        next_scene(&seed, 0.05, 1, &s, sd);
+    }
+    scene_flow(&s, N, g_flow, NULL, NULL);
+    opt.cx = (flowcal_real)s.cx;
+    opt.cy = (flowcal_real)s.cy;
+    assert_int_equal(flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &r, NULL, NULL,
+                                   NULL), FLOWCAL_OK);
+    assert_true(r.f_sigma == 0 && r.v_dir_sigma == 0 && r.refine_iterations == 0);
+}
+
+/* Fusion of noisy frames of one camera: the fused f improves like 1/sqrt(frames), its
+ * sigma says so, and a wild frame is rejected. */
+static void test_fusion(void **state)
+{
+    uint64_t rng = 99;
+    int trial, within = 0;
+    double e1 = 0, e16 = 0;
+    (void)state;
+    for (trial = 0; trial < 200; trial++) {
+        flowcal_fusion fu;
+        int k;
+        double f0 = 600, sd = 30;
+        flowcal_fusion_init(&fu, 0);
+        fu.gate = 5; /* at 3 sigma, 0.3% of 3200 good frames would be rejected */
+        for (k = 0; k < 16; k++) {
+            double f = f0 + sd * scene_normal(&rng);
+            assert_int_equal(flowcal_fusion_add(&fu, (flowcal_real)f, (flowcal_real)sd),
+                             FLOWCAL_OK);
+            if (k == 0) {
+                e1 += (f - f0) * (f - f0);
+            }
+            if (k == 7) { /* a wild frame with a confident sigma is not fused */
+                assert_int_equal(flowcal_fusion_add(&fu, (flowcal_real)(3 * f0),
+                                                    (flowcal_real)sd),
+                                 FLOWCAL_ERR_INCONSISTENT);
+            }
+        }
+        assert_int_equal(fu.frames, 16);
+        assert_int_equal(fu.rejected, 1);
+        e16 += ((double)fu.f - f0) * ((double)fu.f - f0);
+        within += fabs((double)fu.f - f0) <= (double)fu.f_sigma;
+        assert_true(fabs((double)fu.f_sigma - sd / 4) < 1e-3 * sd);
+    }
+    print_message("fusion: RMS error 1 frame %.2f px, 16 frames %.2f px; within sigma %d%%\n",
+                  sqrt(e1 / 200), sqrt(e16 / 200), within / 2);
+    assert_true(sqrt(e16 / e1) < 0.25 * 1.25 && sqrt(e16 / e1) > 0.25 / 1.25);
+    assert_true(within >= 0.60 * 200 && within <= 0.76 * 200);
+}
+
+/* A wrong first frame is replaced once `restart` later frames agree among themselves;
+ * bad input leaves the state alone. */
+static void test_fusion_restart_and_input(void **state)
+{
+    flowcal_fusion fu, copy;
+    (void)state;
+    flowcal_fusion_init(&fu, 0);
+    assert_int_equal(flowcal_fusion_add(&fu, 1500, 5), FLOWCAL_OK); /* wild, confident */
+    assert_int_equal(flowcal_fusion_add(&fu, 600, 10), FLOWCAL_ERR_INCONSISTENT);
+    assert_int_equal(flowcal_fusion_add(&fu, 605, 10), FLOWCAL_ERR_INCONSISTENT);
+    assert_int_equal(flowcal_fusion_add(&fu, 598, 10), FLOWCAL_OK); /* third: takes over */
+    assert_true(fabs((double)fu.f - 601) < 0.01);
+    assert_int_equal(fu.frames, 3);
+    assert_int_equal(fu.rejected, 2);
+    copy = fu;
+    assert_int_equal(flowcal_fusion_add(&fu, (flowcal_real)NAN, 1), FLOWCAL_ERR_NONFINITE);
+    assert_int_equal(flowcal_fusion_add(&fu, -1, 1), FLOWCAL_ERR_BAD_ARG);
+    assert_int_equal(flowcal_fusion_add(&fu, 600, 0), FLOWCAL_ERR_BAD_ARG);
+    assert_int_equal(flowcal_fusion_add(&fu, 600, FLOWCAL_REAL_MAX),
+                     FLOWCAL_ERR_DEGENERATE_DATA);
+    assert_int_equal(flowcal_fusion_add(NULL, 600, 1), FLOWCAL_ERR_BAD_ARG);
+    assert_memory_equal(&fu, &copy, sizeof fu);
+    /* drift lets a slowly changing f through: 1% per frame for 30 frames */
+    {
+        int k;
+        flowcal_fusion_init(&fu, (flowcal_real)0.01);
+        for (k = 0; k < 30; k++) {
+            double f = 600 * pow(1.01, k);
+            assert_int_equal(flowcal_fusion_add(&fu, (flowcal_real)f, (flowcal_real)(0.02 * f)),
+                             FLOWCAL_OK);
+        }
+        assert_true(fabs((double)fu.f - 600 * pow(1.01, 29)) < 0.03 * 600 * pow(1.01, 29));
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_pair_from_key),
+        cmocka_unit_test(test_exact_models),
+        cmocka_unit_test(test_sigma_calibrated),
+        cmocka_unit_test(test_sigma_grows),
+        cmocka_unit_test(test_reduced_models),
+        cmocka_unit_test(test_model_options),
+        cmocka_unit_test(test_fusion),
+        cmocka_unit_test(test_fusion_restart_and_input),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
