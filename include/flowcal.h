@@ -84,9 +84,13 @@ typedef enum flowcal_status {
     FLOWCAL_ERR_NO_DEPTH = -13,        /* no sample has a determinable depth */
     FLOWCAL_ERR_NO_CONSENSUS = -14,    /* no rigid motion explains the flow: the robust
                                           residual is half the median flow or more */
-    FLOWCAL_ERR_INCONSISTENT = -15     /* flowcal_fusion_add(): the frame's focal length
+    FLOWCAL_ERR_INCONSISTENT = -15,    /* flowcal_fusion_add(): the frame's focal length
                                           disagrees with the fused one beyond their
                                           error bars; it was not fused */
+    FLOWCAL_ERR_FOCAL_UNDETERMINED = -16 /* the refinement's f_sigma is half of f or
+                                          more: the flow does not fix f (too little
+                                          motion or depth relief for the noise); try
+                                          FLOWCAL_MODEL_KNOWN_FOCAL, or fuse frames */
 } flowcal_status;
 
 /* Name of a status code, e.g. "ok", "degenerate_data"; never NULL. */

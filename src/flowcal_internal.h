@@ -226,12 +226,14 @@ void flowcal_key_to_cw(const flowcal_key *key, flowcal_cw *cw);
  * cost by less than tol relative. sd (may be NULL) gets the standard deviations of
  * f, fdot, omega[0..2] and the angle of v (radians) from the Gauss-Newton normal
  * equations and the residual variance, meaningful for c2 = 0: 0 for held parameters,
- * FLOWCAL_REAL_MAX for directions the data do not fix.
+ * FLOWCAL_REAL_MAX for directions the data do not fix. cost (may be NULL) gets the
+ * final sum of rho.
  */
 flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
                               const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
                               flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
-                              flowcal_key *key, flowcal_real sd[6], uint32_t *iterations);
+                              flowcal_key *key, flowcal_real sd[6], flowcal_real *cost,
+                              uint32_t *iterations);
 
 /* The calibrated case: omega and v from cw (principal point at the origin) when f is
  * known, by least squares on eq. (10) with fdot = 0; v3 >= 0. NO_TRANSLATION when W

@@ -236,9 +236,15 @@ static int cholesky(const flowcal_real H[NP * NP], flowcal_model model, flowcal_
                 s -= L[i * NP + k] * L[j * NP + k];
             }
             if (i == j) {
-                /* pivot against the diagonal it came from: rounding level means a
-                 * direction the data do not see */
-                if (!(s > FLOWCAL_R(64) * FLOWCAL_EPS * H[i * NP + i]) || !FLOWCAL_ISFINITE(s)) {
+                /* For a step, a pivot at rounding level against the diagonal it came
+                 * from is a direction the data do not see: damp more. For the
+                 * covariance (lambda = 0) any positive pivot counts: a weak direction
+                 * then gets the large variance it has, times a residual variance that
+                 * is tiny on clean flow (a narrow field of view in single precision
+                 * has pivots of 1e-6 of the diagonal and f good to 1e-5). */
+                flowcal_real floor = (lambda > 0) ? FLOWCAL_R(64) * FLOWCAL_EPS * H[i * NP + i]
+                                                  : FLOWCAL_R(0);
+                if (!(s > floor) || !FLOWCAL_ISFINITE(s)) {
                     return 0;
                 }
                 L[i * NP + i] = FLOWCAL_SQRT(s);
@@ -296,7 +302,8 @@ static int apply(const flowcal_key *k, const flowcal_real x[NP], flowcal_model m
 flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
                               const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
                               flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
-                              flowcal_key *key, flowcal_real sd[6], uint32_t *iterations)
+                              flowcal_key *key, flowcal_real sd[6], flowcal_real *cost_out,
+                              uint32_t *iterations)
 {
     problem p;
     flowcal_real H[NP * NP], g[NP], L[NP * NP], cost, lambda = FLOWCAL_R(1e-4);
@@ -356,6 +363,9 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
     if (iterations != NULL) {
         *iterations = it;
     }
+    if (cost_out != NULL) {
+        *cost_out = cost;
+    }
     if (sd != NULL) {
         /* Covariance s^2 H^-1 of the least-squares fit, with the residual variance s^2
          * from the cost (2 cost = sum d^2) over the degrees of freedom left. Held
@@ -364,7 +374,12 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                               ? FLOWCAL_R(2) * cost / (flowcal_real)(used - (size_t)free_count)
                               : FLOWCAL_R(0);
         flowcal_real var[NP];
-        int ok = cholesky(H, model, FLOWCAL_R(0), L);
+        /* Without a positive pivot, a ridge at rounding level: a near-exact fit in
+         * single precision (nine clean samples) rounds H's weakest direction away,
+         * and the ridge bounds its variance by s^2 / (64 eps H_ii), still tiny when
+         * the residuals are, and huge when they are noise. */
+        int ok = cholesky(H, model, FLOWCAL_R(0), L) ||
+                 cholesky(H, model, FLOWCAL_R(64) * FLOWCAL_EPS, L);
         for (j = 0; j < NP; j++) {
             int i;
             flowcal_real e[NP];

@@ -24,6 +24,7 @@ const char *flowcal_status_str(flowcal_status status)
     case FLOWCAL_ERR_NO_DEPTH: return "no_depth";
     case FLOWCAL_ERR_NO_CONSENSUS: return "no_consensus";
     case FLOWCAL_ERR_INCONSISTENT: return "inconsistent";
+    case FLOWCAL_ERR_FOCAL_UNDETERMINED: return "focal_undetermined";
     default: return "unknown";
     }
 }
@@ -203,15 +204,19 @@ static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
 
 /*
  * The key parameters refined directly (refine.c) in the calibration frame Tc. With
- * LMedS: first Tukey's biweight over all samples (c = 5.5 sigma, as the pair's final
- * refit, with sigma from the seed's distances over the inliers), so that the samples
- * at the band's edge do not decide; then the mask again at inlier_k sigma. Without
- * LMedS: least squares on all. sd from the least-squares normal equations on the mask.
+ * LMedS: Tukey's biweight over all samples (c = 5.5 sigma, as the pair's final refit,
+ * sigma from the seed's distances over the inliers), so that the samples at the
+ * band's edge do not decide; from the robust seed and, when given, from `alt` (the
+ * closed form of the plain fit on all samples), keeping the lower cost: the estimate is
+ * the minimum of one robust cost, and two starts find it where one does not. On real
+ * flow without gross outliers, LMedS's trimmed start can be poor (docs/tum_results.md);
+ * with them, the plain start ends higher. Then the mask again at inlier_k sigma.
+ * Without LMedS: least squares on all. sd from least squares on the mask.
  */
 static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
                                  const flowcal_options *opt, flowcal_real kappa2,
-                                 flowcal_real *d, uint8_t *mask, flowcal_key *key,
-                                 flowcal_real sd[6], uint32_t *iterations)
+                                 flowcal_real *d, uint8_t *mask, const flowcal_key *alt,
+                                 flowcal_key *key, flowcal_real sd[6], uint32_t *iterations)
 {
     const flowcal_real ct = FLOWCAL_R(5.5);
     uint32_t it = 0, total = 0;
@@ -219,7 +224,7 @@ static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowc
     if (opt->robust) {
         const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
         flowcal_cw cw;
-        flowcal_real sg, thr2;
+        flowcal_real sg, thr2, c2, cost = 0;
         size_t i, ni = 0, kept = 0;
         flowcal_key_to_cw(key, &cw);
         for (i = 0; i < n; i++) {
@@ -231,12 +236,23 @@ static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowc
         }
         sg = flowcal_robust_sigma(flowcal_select(d, ni, ni / 2u), ni);
         sg = sg > sigma_floor ? sg : sigma_floor;
-        st = flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, ct * ct * sg * sg,
-                            opt->max_iterations, opt->tolerance, key, NULL, &it);
+        c2 = ct * ct * sg * sg;
+        st = flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
+                            opt->tolerance, key, NULL, &cost, &it);
         if (st != FLOWCAL_OK) {
             return st;
         }
         total = it;
+        if (alt != NULL) {
+            flowcal_key k2 = *alt;
+            flowcal_real cost2 = 0;
+            if (flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
+                               opt->tolerance, &k2, NULL, &cost2, &it) == FLOWCAL_OK &&
+                cost2 < cost) {
+                *key = k2;
+                total = it;
+            }
+        }
         flowcal_key_to_cw(key, &cw);
         thr2 = opt->inlier_k * opt->inlier_k * sg * sg;
         for (i = 0; i < n; i++) {
@@ -257,9 +273,20 @@ static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowc
      * Tukey fit for sd. */
     st = flowcal_refine(flow, n, mask, Tc, kappa2, opt->model, FLOWCAL_R(0),
                         opt->robust ? 0u : opt->max_iterations, opt->tolerance, key, sd,
-                        &it);
+                        NULL, &it);
     *iterations = total + it;
     return st;
+}
+
+/* The seed of the refinement from a pair in the calibration frame: the closed form of
+ * §5, or for a known f the calibrated-case least squares. */
+static flowcal_status seed_key(const flowcal_cw *cal, const flowcal_options *opt,
+                               flowcal_real s, flowcal_key *key)
+{
+    if (opt->model == FLOWCAL_MODEL_KNOWN_FOCAL) {
+        return flowcal_known_focal_seed(cal, opt->focal * s, opt->degeneracy_tol, key);
+    }
+    return flowcal_calibrate_reduced(cal, opt->degeneracy_tol, key);
 }
 
 flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
@@ -270,7 +297,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     flowcal_options opt;
     flowcal_norm T;
     flowcal_cw cw, pix, cal;
-    flowcal_key key;
+    flowcal_key key, alt;
     flowcal_calibration calib;
     flowcal_real *scratch, H[9], sigma = 0, kappa2;
     flowcal_weighting wt;
@@ -279,7 +306,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     uintptr_t base;
     size_t need, i, pad;
     flowcal_real sd[6] = {0, 0, 0, 0, 0, 0};
-    int mask_set = 0, refined = 0;
+    int mask_set = 0, refined = 0, have_alt = 0;
     uint32_t samples = 0, iterations = 0, refine_it = 0;
 
     if (result == NULL) {
@@ -393,10 +420,21 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         Hc[2] = T.s * (opt.cx - T.mx);
         Hc[5] = T.s * (opt.cy - T.my);
         flowcal_cw_transform(&cw, Hc, FLOWCAL_R(1), &cal);
-        if (opt.model == FLOWCAL_MODEL_KNOWN_FOCAL) {
-            st = flowcal_known_focal_seed(&cal, opt.focal * T.s, opt.degeneracy_tol, &key);
-        } else {
-            st = flowcal_calibrate_reduced(&cal, opt.degeneracy_tol, &key);
+        st = seed_key(&cal, &opt, T.s, &key);
+        if (opt.robust && opt.reclassify && opt.refine) {
+            /* the second start of refine_key(): the plain fit on all samples; the only
+             * one when the robust fit has no closed form (f^2 < 0 and the like) */
+            flowcal_cw all;
+            uint32_t it = 0;
+            if (flowcal_fit(flow, n, NULL, &T, &opt, wt, kappa2, &all, &it) == FLOWCAL_OK) {
+                flowcal_cw_transform(&all, Hc, FLOWCAL_R(1), &cal);
+                have_alt = seed_key(&cal, &opt, T.s, &alt) == FLOWCAL_OK;
+            }
+            if (st != FLOWCAL_OK && have_alt) {
+                key = alt;
+                have_alt = 0;
+                st = FLOWCAL_OK;
+            }
         }
     }
     if (st == FLOWCAL_OK && opt.refine) {
@@ -409,7 +447,17 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         if (opt.model != FLOWCAL_MODEL_FREE) {
             key.fdot = 0;
         }
-        st = refine_key(flow, n, &Tc, &opt, ks2, scratch, mask, &key, sd, &refine_it);
+        if (opt.model != FLOWCAL_MODEL_FREE) {
+            alt.fdot = 0;
+        }
+        st = refine_key(flow, n, &Tc, &opt, ks2, scratch, mask, have_alt ? &alt : NULL, &key,
+                        sd, &refine_it);
+        if (st == FLOWCAL_OK && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
+            !(FLOWCAL_R(2) * sd[0] < key.f)) {
+            /* f - 2 sd <= 0: an answer for f would be a number the data do not hold
+             * (measured on real flow: such answers were off by 50-95%) */
+            st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
+        }
         if (st == FLOWCAL_OK) {
             /* the pair the refined parameters define, back in pixels */
             flowcal_real Hp[9];

@@ -28,6 +28,8 @@ flowcal_test(test_degenerate)
 flowcal_test(test_catalogue)
 flowcal_test(test_edges)
 flowcal_test(test_refine)
+flowcal_test(test_coverage_api)
+flowcal_test(test_coverage_stages)
 
 # The Eigen oracle (tests/oracle/, C++17, header-only Eigen): built when Eigen is found.
 option(FLOWCAL_ORACLE "Build the Eigen oracle harness" ON)

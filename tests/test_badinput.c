@@ -192,12 +192,12 @@ static void test_status_names(void **state)
     int s;
     (void)state;
     assert_string_equal(flowcal_status_str(FLOWCAL_OK), "ok");
-    for (s = FLOWCAL_ERR_INCONSISTENT; s <= 0; s++) {
+    for (s = FLOWCAL_ERR_FOCAL_UNDETERMINED; s <= 0; s++) {
         const char *name = flowcal_status_str((flowcal_status)s);
         int t;
         assert_non_null(name);
         assert_true(strcmp(name, "unknown") != 0);
-        for (t = FLOWCAL_ERR_INCONSISTENT; t < s; t++) { /* all distinct */
+        for (t = FLOWCAL_ERR_FOCAL_UNDETERMINED; t < s; t++) { /* all distinct */
             assert_true(strcmp(name, flowcal_status_str((flowcal_status)t)) != 0);
         }
     }

@@ -204,6 +204,36 @@ static void test_sigma_grows(void **state)
 
 /* On constant-focal scenes, fixing fdot = 0 makes f no worse (RMS over 150 noisy
  * scenes), and knowing f makes omega and v better. */
+/* Flow too noisy for its motion: the library says f is undetermined rather than
+ * answering (and every f it does give has f_sigma < f / 2); the calibrated case
+ * still answers the motion. */
+static void test_focal_undetermined(void **state)
+{
+    uint64_t seed;
+    int undetermined = 0, answered = 0;
+    (void)state;
+    for (seed = 1; seed <= 30; seed++) {
+        scene s;
+        flowcal_result r;
+        flowcal_status st;
+        scene_random(&s, seed, 400, 1500, 1.5);
+        s.noise_pos = 1.0;
+        s.noise_vel = 1.0;
+        scene_flow(&s, N, g_flow, NULL, NULL);
+        st = solve(&s, FLOWCAL_MODEL_FREE, 0, &r);
+        if (st == FLOWCAL_OK) {
+            answered++;
+            assert_true(2 * r.f_sigma < r.calib.f);
+        } else if (st == FLOWCAL_ERR_FOCAL_UNDETERMINED) {
+            undetermined++;
+            assert_int_equal(solve(&s, FLOWCAL_MODEL_KNOWN_FOCAL, s.f, &r), FLOWCAL_OK);
+        }
+    }
+    print_message("1 px noise on 1.5 px flow: %d of 30 focal_undetermined, %d answered\n",
+                  undetermined, answered);
+    assert_true(undetermined >= 5);
+}
+
 static void test_reduced_models(void **state)
 {
     uint64_t seed = 0;
@@ -370,6 +400,7 @@ int main(void)
         cmocka_unit_test(test_exact_models),
         cmocka_unit_test(test_sigma_calibrated),
         cmocka_unit_test(test_sigma_grows),
+        cmocka_unit_test(test_focal_undetermined),
         cmocka_unit_test(test_reduced_models),
         cmocka_unit_test(test_model_options),
         cmocka_unit_test(test_fusion),

@@ -49,7 +49,7 @@ import run_tum  # noqa: E402
 STATUSES = {"ok", "bad_arg", "workspace_too_small", "too_few_points", "nonfinite",
             "degenerate_data", "no_translation", "no_forward_motion", "no_lateral_motion",
             "degenerate_rotation", "no_real_focal", "no_convergence", "too_few_inliers",
-            "no_depth", "no_consensus"}
+            "no_depth", "no_consensus", "focal_undetermined"}
 
 # Measured 2026-12-13 (opencv-python-headless 5.1.0.95, flowcal ddbe8c0):
 # (k, s) -> None (the library reported a failure) or (f_rel, omega_rel, v_deg), errors

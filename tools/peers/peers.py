@@ -48,7 +48,7 @@ cv2.setNumThreads(1)  # one thread, like flowcal and PoseLib
 STATUS_NAMES = {0: 'ok', -3: 'too_few_points', -5: 'degenerate_data',
                 -6: 'no_translation', -7: 'no_forward_motion', -8: 'no_lateral_motion',
                 -9: 'degenerate_rotation', -10: 'no_real_focal', -11: 'no_convergence',
-                -12: 'too_few_inliers', -13: 'no_depth', -14: 'no_consensus', -15: 'inconsistent'}
+                -12: 'too_few_inliers', -13: 'no_depth', -14: 'no_consensus', -15: 'inconsistent', -16: 'focal_undetermined'}
 flowcal_status_count = collections.Counter()
 
 
