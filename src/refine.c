@@ -144,11 +144,12 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
                              flowcal_real g[NP], size_t *used)
 {
     flowcal_cw cw, dcw[NP];
-    flowcal_real t1[3], t2[3], cost = 0;
+    flowcal_real cost = 0;
     size_t i, cnt = 0;
     int a, b;
     flowcal_key_to_cw(k, &cw);
     if (H != NULL) {
+        flowcal_real t1[3], t2[3];
         tangents(k->v, t1, t2);
         for (a = 0; a < NP; a++) {
             flowcal_key d;

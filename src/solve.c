@@ -299,7 +299,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     flowcal_cw cw, pix, cal;
     flowcal_key key, alt;
     flowcal_calibration calib;
-    flowcal_real *scratch, H[9], sigma = 0, kappa2;
+    flowcal_real *scratch, sigma = 0, kappa2;
     flowcal_weighting wt;
     flowcal_status st;
     uint8_t *mask;
@@ -494,6 +494,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     }
     /* pi(C, W) in pixel coordinates: m' = H m and mdot' = tau H mdot. */
     if (!refined) {
+        flowcal_real H[9];
         flowcal_normalize_matrix(&T, H);
         flowcal_cw_transform(&cw, H, T.tau, &pix);
     }
