@@ -66,6 +66,23 @@ check_json nonfinite 1 '"status": "nonfinite", "f": null' "$T/nan.csv"
 printf '1,2,3,4\n' >"$T/one.csv"
 check_json too-few 1 '"status": "too_few_points"' "$T/one.csv"
 
+# the refinement's deviations, the reduced models, the closed form alone
+check_json sigmas 0 '"f_sigma": [0-9]' "$T/d.csv"
+check_json fixed-focal 0 '"fdot": 0, ' "$T/d.csv" --fixed-focal
+check_json known-focal 0 '"f": 800, "fdot": 0, ' "$T/d.csv" --focal 800
+check_json no-refine 0 '"f_sigma": null' "$T/d.csv" --no-refine
+check bad-focal 2 "" -- "$F" solve --pp 330,250 --focal -3 "$T/d.csv"
+# fuse: JSON lines of solves, and F,F_SIGMA lines; a wild confident frame is rejected
+for s in 1 2 3; do "$F" solve --pp 330,250 --seed $s "$T/d.csv"; done >"$T/frames.json"
+check fuse-json 0 '"status": "ok", "f": [0-9.]*, "f_sigma": [0-9.]*, "frames": 3' -- \
+    "$F" fuse "$T/frames.json"
+printf 'f,f_sigma\n600,10\n610,10\n3000,10\n590,10\n' >"$T/fs.csv"
+check fuse-csv 0 '"f": 600, .*"frames": 3, "rejected": 1, .*"fused", "fused", "rejected", "fused"' \
+    -- "$F" fuse "$T/fs.csv"
+printf '{"status": "no_real_focal", "f": null}\n' >"$T/none.json"
+check fuse-none 1 '"status": "no_frames"' -- "$F" fuse "$T/none.json"
+check fuse-bad-drift 2 "" -- "$F" fuse --drift -1 "$T/fs.csv"
+
 check no-pp 2 "" -- "$F" solve "$T/d.csv"
 check bad-confidence 2 "" -- "$F" solve --pp 330,250 --confidence 2 "$T/d.csv"
 check bad-estimator 2 "" -- "$F" solve --pp 330,250 --estimator foo "$T/d.csv"
