@@ -24,7 +24,8 @@
  *           0 default, 1 in range, 2 special (out of range, NaN, Inf, boundary),
  *           3 raw bits; each non-default field then reads its bytes, in order
  *           (in range: cx, cy int16 quarter pixels; a real one byte over its range;
- *           estimator, flags one byte; max_iterations, seed, max_samples u16)
+ *           estimator, flags one byte; max_iterations, seed, max_samples u16);
+ *           the last two bits choose model, focal and refine together
  *   then    patches, 4 bytes each: u16 sample, field (% 4: x y u v), kind (below)
  *   then    4n flow values in the chosen encoding (x, y, u, v per sample)
  */
@@ -147,10 +148,10 @@ static int opt_flag(fuzz_reader *r, unsigned sel, int def)
 static void read_options(fuzz_reader *r, flowcal_options *o)
 {
     uint32_t sel = fuzz_u32(r);
-    unsigned s[15];
+    unsigned s[16];
     int i;
     memset(o, 0, sizeof *o); /* padding too, for the memcmp of the unchanged check */
-    for (i = 0; i < 15; i++) {
+    for (i = 0; i < 16; i++) {
         s[i] = (unsigned)(sel >> (2 * i)) & 3u;
     }
     flowcal_options_init(o);
@@ -178,6 +179,24 @@ static void read_options(fuzz_reader *r, flowcal_options *o)
     o->max_samples = opt_u32(r, s[12], o->max_samples, 1u, 2000u);
     o->inlier_k = opt_real(r, s[13], o->inlier_k, (flowcal_real)0.1, 10);
     o->reclassify = opt_flag(r, s[14], o->reclassify);
+    /* the last two bits choose model, focal and refine together */
+    switch (s[15]) {
+    case 1:
+        o->model = (flowcal_model)(fuzz_u8(r) % 3u);
+        o->focal = opt_real(r, 1, 0, 50, 5000);
+        break;
+    case 2:
+        o->model = (flowcal_model)special_u32(fuzz_u8(r));
+        o->focal = special_real(fuzz_u8(r));
+        o->refine = opt_flag(r, 2, 1);
+        break;
+    case 3:
+        o->model = (flowcal_model)fuzz_u32(r);
+        o->focal = raw_real(r);
+        o->refine = opt_flag(r, 1, 1);
+        break;
+    default: break;
+    }
     /* Cost cap of the harness, not of the library: each LMedS sample costs a seven-
      * point solve (a 9x9 Jacobi), about 0.14 ms under ASan, and with adaptive sampling
      * and a poor fit the count goes to max_samples, so 100000 takes 14 s, beyond
@@ -200,7 +219,10 @@ static int options_valid(const flowcal_options *o)
            o->outlier_fraction <= (flowcal_real)0.9 && o->confidence >= (flowcal_real)0.5 &&
            o->confidence <= (flowcal_real)0.9999 && (o->adaptive == 0 || o->adaptive == 1) &&
            o->max_samples >= 1u && o->max_samples <= 100000u && o->inlier_k > 0 &&
-           isfinite(o->inlier_k) && (o->reclassify == 0 || o->reclassify == 1);
+           isfinite(o->inlier_k) && (o->reclassify == 0 || o->reclassify == 1) &&
+           (unsigned)o->model <= 2u && (o->refine == 0 || o->refine == 1) &&
+           isfinite(o->focal) && !(o->model != FLOWCAL_MODEL_FREE && o->refine == 0) &&
+           !(o->model == FLOWCAL_MODEL_KNOWN_FOCAL && !(o->focal > 0));
 }
 
 static uint64_t splitmix(uint64_t *x)
@@ -482,8 +504,19 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             const flowcal_calibration *k = &res->calib;
             double vn = 0, cw = 0;
             size_t j;
+            flowcal_fusion fu;
             FUZZ_CHECK(isfinite(k->f) && k->f > 0);
             FUZZ_CHECK(isfinite(k->fdot));
+            /* deviations: finite and >= 0, FLOWCAL_REAL_MAX for "not fixed"; f fixed to
+             * better than f / 2 (else focal_undetermined) unless f is given */
+            FUZZ_CHECK(res->f_sigma >= 0 && res->fdot_sigma >= 0 && res->v_dir_sigma >= 0);
+            FUZZ_CHECK(finite_all(res->omega_sigma, 3) && isfinite(res->v_dir_sigma));
+            FUZZ_CHECK(!(2 * res->f_sigma >= k->f));
+            /* what a frame gives the fusion: a named status, a finite state */
+            flowcal_fusion_init(&fu, 0);
+            FUZZ_CHECK(is_status(flowcal_fusion_add(&fu, k->f, res->f_sigma)));
+            FUZZ_CHECK(is_status(flowcal_fusion_add(&fu, k->f * 2, res->f_sigma)));
+            FUZZ_CHECK(isfinite(fu.f) && isfinite(fu.f_sigma) && fu.f_sigma >= 0);
             FUZZ_CHECK(finite_all(k->omega, 3) && finite_all(k->v_dir, 3));
             for (j = 0; j < 3; j++) {
                 vn += (double)k->v_dir[j] * (double)k->v_dir[j];
