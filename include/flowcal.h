@@ -294,7 +294,9 @@ typedef struct flowcal_fusion {
     uint32_t restart;        /* rejected frames in a row that take over, >= 1
                                 (default 3) */
     uint32_t frames;         /* frames in the fused estimate */
-    uint32_t rejected;       /* frames rejected so far */
+    uint32_t rejected;       /* frames given but not in it (rejected, or part of an
+                                estimate a restart replaced): frames + rejected =
+                                every frame added with FLOWCAL_OK or _INCONSISTENT */
     /* the rejected frames' own estimate (internal) */
     flowcal_real challenger_f, challenger_var;
     uint32_t challenger_frames;

@@ -91,6 +91,9 @@ flowcal_status flowcal_fusion_add(flowcal_fusion *fu, flowcal_real f, flowcal_re
         fu->challenger_frames = 1u;
     }
     if (fu->challenger_frames >= fu->restart) {
+        /* the challenger's earlier frames, counted as rejected, are the estimate now;
+         * the frames of the old one are the rejected ones */
+        fu->rejected = fu->rejected - (fu->challenger_frames - 1u) + fu->frames;
         fu->f = fu->challenger_f;
         fu->f_sigma = FLOWCAL_SQRT(fu->challenger_var);
         fu->frames = fu->challenger_frames;

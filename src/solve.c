@@ -237,6 +237,11 @@ static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowc
         sg = flowcal_robust_sigma(flowcal_select(d, ni, ni / 2u), ni);
         sg = sg > sigma_floor ? sg : sigma_floor;
         c2 = ct * ct * sg * sg;
+        if (opt->model != FLOWCAL_MODEL_FREE) {
+            /* after sigma: the seed's fdot, noise on constant-focal flow, would widen
+             * sigma until no sample is an outlier */
+            key->fdot = 0;
+        }
         st = flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
                             opt->tolerance, key, NULL, &cost, &it);
         if (st != FLOWCAL_OK) {
@@ -246,6 +251,9 @@ static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowc
         if (alt != NULL) {
             flowcal_key k2 = *alt;
             flowcal_real cost2 = 0;
+            if (opt->model != FLOWCAL_MODEL_FREE) {
+                k2.fdot = 0;
+            }
             if (flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
                                opt->tolerance, &k2, NULL, &cost2, &it) == FLOWCAL_OK &&
                 cost2 < cost) {
@@ -266,6 +274,9 @@ static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowc
                 mask[i] = (d[i] <= thr2) ? 1u : 0u;
             }
         }
+    }
+    if (opt->model != FLOWCAL_MODEL_FREE) {
+        key->fdot = 0; /* without LMedS (with it, done above) */
     }
     /* Least squares on the mask: the whole fit without LMedS; with it, no steps (the
      * Tukey fit stands: measured 1.01x a fit on the true inliers without outliers
@@ -444,12 +455,6 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         flowcal_real ks2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
         Tc.mx = opt.cx;
         Tc.my = opt.cy;
-        if (opt.model != FLOWCAL_MODEL_FREE) {
-            key.fdot = 0;
-        }
-        if (opt.model != FLOWCAL_MODEL_FREE) {
-            alt.fdot = 0;
-        }
         st = refine_key(flow, n, &Tc, &opt, ks2, scratch, mask, have_alt ? &alt : NULL, &key,
                         sd, &refine_it);
         if (st == FLOWCAL_OK && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&

@@ -371,7 +371,7 @@ static void test_fusion_restart_and_input(void **state)
     assert_int_equal(flowcal_fusion_add(&fu, 598, 10), FLOWCAL_OK); /* third: takes over */
     assert_true(fabs((double)fu.f - 601) < 0.01);
     assert_int_equal(fu.frames, 3);
-    assert_int_equal(fu.rejected, 2);
+    assert_int_equal(fu.rejected, 1); /* the wild first frame */
     copy = fu;
     assert_int_equal(flowcal_fusion_add(&fu, (flowcal_real)NAN, 1), FLOWCAL_ERR_NONFINITE);
     assert_int_equal(flowcal_fusion_add(&fu, -1, 1), FLOWCAL_ERR_BAD_ARG);

@@ -79,6 +79,9 @@ check fuse-json 0 '"status": "ok", "f": [0-9.]*, "f_sigma": [0-9.]*, "frames": 3
 printf 'f,f_sigma\n600,10\n610,10\n3000,10\n590,10\n' >"$T/fs.csv"
 check fuse-csv 0 '"f": 600, .*"frames": 3, "rejected": 1, .*"fused", "fused", "rejected", "fused"' \
     -- "$F" fuse "$T/fs.csv"
+printf '1500,5\n600,10\nx\n605,10\n598,10\n' >"$T/restart.csv"
+check fuse-restart 0 '"frames": 3, "rejected": 1, "skipped": 1, "fate": \["rejected", "fused", "skipped", "fused", "fused"\]' \
+    -- "$F" fuse "$T/restart.csv"
 printf '{"status": "no_real_focal", "f": null}\n' >"$T/none.json"
 check fuse-none 1 '"status": "no_frames"' -- "$F" fuse "$T/none.json"
 check fuse-bad-drift 2 "" -- "$F" fuse --drift -1 "$T/fs.csv"

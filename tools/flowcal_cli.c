@@ -689,8 +689,9 @@ static int cmd_fuse(int argc, char **argv)
     flowcal_fusion fu;
     flowcal_real drift = 0, gate = 3;
     const char *file = NULL;
+    /* one code per input line: F fused, R rejected, S skipped (the first 4096) */
     char line[4096], fate[4096];
-    size_t nfate = 0, skipped = 0;
+    size_t nfate = 0, skipped = 0, k;
     FILE *fp;
     int i, m;
     for (i = 1; i < argc; i++) {
@@ -722,10 +723,9 @@ static int cmd_fuse(int argc, char **argv)
     }
     flowcal_fusion_init(&fu, drift);
     fu.gate = gate;
-    fate[0] = '\0';
     while (fgets(line, sizeof line, fp) != NULL) {
         double f = 0, sd = 0;
-        const char *what;
+        char what = 'S';
         int have;
         if (line[0] == '#' || line[0] == '\n' || strncmp(line, "f,", 2) == 0) {
             continue; /* comments, blank lines, a CSV header */
@@ -736,18 +736,32 @@ static int cmd_fuse(int argc, char **argv)
         } else {
             have = sscanf(line, "%lf,%lf", &f, &sd) == 2;
         }
-        if (!have) {
-            what = "skipped";
-            skipped++;
-        } else {
+        if (have) {
+            uint32_t before = fu.frames;
             flowcal_status st = flowcal_fusion_add(&fu, (flowcal_real)f, (flowcal_real)sd);
-            what = st == FLOWCAL_OK ? "fused" : (st == FLOWCAL_ERR_INCONSISTENT ? "rejected"
-                                                                               : "skipped");
-            skipped += (st != FLOWCAL_OK && st != FLOWCAL_ERR_INCONSISTENT) ? 1u : 0u;
+            if (st == FLOWCAL_OK) {
+                what = 'F';
+                if (fu.frames != before + 1u) {
+                    /* a restart: the last frames-1 rejected lines are the estimate
+                     * now, and what was fused is not */
+                    uint32_t back = fu.frames - 1u;
+                    for (k = 0; k < nfate; k++) {
+                        fate[k] = fate[k] == 'F' ? 'R' : fate[k];
+                    }
+                    for (k = nfate; k > 0 && back > 0; k--) {
+                        if (fate[k - 1] == 'R') {
+                            fate[k - 1] = 'F';
+                            back--;
+                        }
+                    }
+                }
+            } else if (st == FLOWCAL_ERR_INCONSISTENT) {
+                what = 'R';
+            }
         }
-        if (nfate + 16u < sizeof fate) {
-            nfate += (size_t)snprintf(fate + nfate, sizeof fate - nfate, "%s\"%s\"",
-                                      nfate > 0 ? ", " : "", what);
+        skipped += (what == 'S') ? 1u : 0u;
+        if (nfate < sizeof fate) {
+            fate[nfate++] = what;
         }
     }
     if (fp != stdin) {
@@ -761,8 +775,13 @@ static int cmd_fuse(int argc, char **argv)
     } else {
         fputs("null, \"f_sigma\": null", stdout);
     }
-    printf(", \"frames\": %u, \"rejected\": %u, \"skipped\": %zu, \"fate\": [%s]}\n",
-           (unsigned)fu.frames, (unsigned)fu.rejected, skipped, fate);
+    printf(", \"frames\": %u, \"rejected\": %u, \"skipped\": %zu, \"fate\": [",
+           (unsigned)fu.frames, (unsigned)fu.rejected, skipped);
+    for (k = 0; k < nfate; k++) {
+        printf("%s\"%s\"", k > 0 ? ", " : "",
+               fate[k] == 'F' ? "fused" : (fate[k] == 'R' ? "rejected" : "skipped"));
+    }
+    puts("]}");
     return fu.frames > 0 ? 0 : EXIT_LIBRARY;
 }
 
