@@ -241,4 +241,12 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
 flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw, flowcal_real f,
                                         flowcal_real tol, flowcal_key *key);
 
+/* The seed when the closed form finds f^2 <= 0 (noisy flow, f poorly fixed): the best
+ * calibrated-case seed over a grid of focal lengths, by the sum of squared Sampson
+ * distances over the samples in use (frame and kappa2 as flowcal_refine()); fdot = 0. */
+flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                                       const flowcal_norm *Tc, flowcal_real kappa2,
+                                       const flowcal_cw *cw, flowcal_real tol,
+                                       flowcal_key *key);
+
 #endif /* FLOWCAL_INTERNAL_H */

@@ -475,3 +475,43 @@ flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw_in, flowcal_real f,
     *key = k;
     return FLOWCAL_OK;
 }
+
+flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                                       const flowcal_norm *Tc, flowcal_real kappa2,
+                                       const flowcal_cw *cw, flowcal_real tol,
+                                       flowcal_key *key)
+{
+    /* 25 focal lengths a third of an octave apart, 0.25 to 64 in the calibration
+     * frame (mean image radius about 1.4 there): fields of view from about 160 to
+     * 2.5 degrees. Each gets the calibrated-case seed; the lowest sum of squared
+     * Sampson distances wins. */
+    const flowcal_real step = FLOWCAL_R(1.25992104989487316477); /* 2^(1/3) */
+    flowcal_real f = FLOWCAL_R(0.25), best = FLOWCAL_REAL_MAX;
+    flowcal_status st = FLOWCAL_ERR_NO_REAL_FOCAL;
+    int g;
+    for (g = 0; g < 25; g++, f *= step) {
+        flowcal_key k;
+        flowcal_cw p;
+        flowcal_real cost = 0;
+        size_t i;
+        if (flowcal_known_focal_seed(cw, f, tol, &k) != FLOWCAL_OK) {
+            return FLOWCAL_ERR_NO_TRANSLATION; /* W = 0: the same for every f */
+        }
+        flowcal_key_to_cw(&k, &p);
+        for (i = 0; i < n; i++) {
+            flowcal_real m[2], md[2], d2;
+            if (use != NULL && (use[i] & 1u) == 0) {
+                continue;
+            }
+            flowcal_normalize_point(Tc, &flow[i], m, md);
+            d2 = flowcal_distance2(&p, FLOWCAL_W_SAMPSON, kappa2, m, md);
+            cost += (d2 < FLOWCAL_REAL_MAX) ? d2 : FLOWCAL_R(0);
+        }
+        if (cost < best) {
+            best = cost;
+            *key = k;
+            st = FLOWCAL_OK;
+        }
+    }
+    return st;
+}

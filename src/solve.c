@@ -292,12 +292,25 @@ static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowc
 /* The seed of the refinement from a pair in the calibration frame: the closed form of
  * §5, or for a known f the calibrated-case least squares. */
 static flowcal_status seed_key(const flowcal_cw *cal, const flowcal_options *opt,
-                               flowcal_real s, flowcal_key *key)
+                               const flowcal_norm *T, const flowcal_flow *flow, size_t n,
+                               const uint8_t *use, flowcal_key *key)
 {
+    flowcal_status st;
     if (opt->model == FLOWCAL_MODEL_KNOWN_FOCAL) {
-        return flowcal_known_focal_seed(cal, opt->focal * s, opt->degeneracy_tol, key);
+        return flowcal_known_focal_seed(cal, opt->focal * T->s, opt->degeneracy_tol, key);
     }
-    return flowcal_calibrate_reduced(cal, opt->degeneracy_tol, key);
+    st = flowcal_calibrate_reduced(cal, opt->degeneracy_tol, key);
+    if (st == FLOWCAL_ERR_NO_REAL_FOCAL && opt->refine) {
+        /* f^2 <= 0 is noise more often than geometry (the peers answer 48-94% of
+         * these scenes to 50%): seed from a grid of f, and let the refinement and
+         * its f_sigma decide. The other conditions of §5 are geometry, and stand. */
+        flowcal_norm Tc = *T;
+        flowcal_real ks2 = opt->noise_ratio * T->tau * opt->noise_ratio * T->tau;
+        Tc.mx = opt->cx;
+        Tc.my = opt->cy;
+        st = flowcal_focal_grid_seed(flow, n, use, &Tc, ks2, cal, opt->degeneracy_tol, key);
+    }
+    return st;
 }
 
 flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
@@ -431,7 +444,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         Hc[2] = T.s * (opt.cx - T.mx);
         Hc[5] = T.s * (opt.cy - T.my);
         flowcal_cw_transform(&cw, Hc, FLOWCAL_R(1), &cal);
-        st = seed_key(&cal, &opt, T.s, &key);
+        st = seed_key(&cal, &opt, &T, flow, n, mask, &key);
         if (opt.robust && opt.reclassify && opt.refine) {
             /* the second start of refine_key(): the plain fit on all samples; the only
              * one when the robust fit has no closed form (f^2 < 0 and the like) */
@@ -439,7 +452,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             uint32_t it = 0;
             if (flowcal_fit(flow, n, NULL, &T, &opt, wt, kappa2, &all, &it) == FLOWCAL_OK) {
                 flowcal_cw_transform(&all, Hc, FLOWCAL_R(1), &cal);
-                have_alt = seed_key(&cal, &opt, T.s, &alt) == FLOWCAL_OK;
+                have_alt = seed_key(&cal, &opt, &T, flow, n, NULL, &alt) == FLOWCAL_OK;
             }
             if (st != FLOWCAL_OK && have_alt) {
                 key = alt;
