@@ -7,7 +7,9 @@
 3. rolling shutter: the truth-vs-measured flow residual when every image row is given its
    own time (readout time tr, row y at t + tr (y - h/2)/h) over a grid of (offset, tr),
    and the focal error with positions moved to the mid-row instant;
-4. seed stability of the robust default: the same CSV solved with seeds 1..8.
+4. seed stability of the robust solves (default, --fixed-focal): the same CSV solved
+   with seeds 1..8, on the plain and the rolling-shutter corrected flow (seeds());
+5. the robust step's inlier choice against random subsets (subsets()).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ SIGMAS = (0.0, 0.1, 0.2, 0.3, 0.5)   # px/frame
 REPS = 5
 SEEDS = range(1, 9)
 RS_READOUTS = (-0.015, 0.0, 0.005, 0.010, 0.015, 0.020, 0.025, 0.030)
+DIAG_CONFIGS = ("default", "no-robust", "fixed-focal")   # D1, D3
 
 
 def _solve_arrays(run_tum, flowcal, cal, xy, uv, extra, path):
@@ -47,7 +50,7 @@ def run(res, run_tum, work):
 
     # 1. noise sensitivity on the real geometry
     sens = {}
-    for cfg in ("default", "no-robust"):
+    for cfg in DIAG_CONFIGS:
         extra = run_tum.CONFIGS[cfg]
         for sig in SIGMAS:
             for s in sorted({r["s"] for r in rows}):
@@ -134,7 +137,7 @@ def run(res, run_tum, work):
         for mode in ("full", "pos"):
             if mode == "pos" and tro not in (0.015, 0.030):
                 continue
-            for cfg in ("default", "no-robust"):
+            for cfg in DIAG_CONFIGS:
                 fe = {}
                 fails = 0
                 for r in rows:
@@ -152,20 +155,85 @@ def run(res, run_tum, work):
                     "total": len(rows),
                     "by_s": {str(k): _med(v) for k, v in sorted(fe.items())}}
     out["rs_focal"] = rs_f
-
-    # 4. seed stability of the default configuration
-    seeds = []
-    for r in rows:
-        fs, st = [], []
-        for sd in SEEDS:
-            o = run_tum.solve(flowcal, r["csv"], cal, ["--seed", str(sd)])
-            st.append(o["status"])
-            fs.append(o["f"] if o["status"] == "ok" else None)
-        good = [f for f in fs if f is not None]
-        seeds.append({"k": r["k"], "s": r["s"], "ok": len(good), "of": len(fs),
-                      "f_min": min(good) if good else None, "f_max": max(good) if good else None})
-    out["seeds"] = seeds
     return out
+
+
+def seeds(res, run_tum, configs=("default", "fixed-focal")):
+    """D4: each frame's CSV solved with --seed 1..8 (plus the configuration's flags)."""
+    cal, flowcal = res["_cal"], res["flowcal"]
+    out = {}
+    for c in configs:
+        if c not in run_tum.CONFIGS:
+            continue
+        rows = []
+        for r in res["rows"]:
+            fs, st = [], []
+            for sd in SEEDS:
+                o = run_tum.solve(flowcal, r["csv"], cal, run_tum.CONFIGS[c] + ["--seed", str(sd)])
+                st.append(o["status"])
+                fs.append(o["f"] if o["status"] == "ok" else None)
+            good = [f for f in fs if f is not None]
+            rows.append({"k": r["k"], "s": r["s"], "ok": len(good), "of": len(fs),
+                         "f": fs, "statuses": st,
+                         "f_min": min(good) if good else None,
+                         "f_max": max(good) if good else None,
+                         "spread_rel": (max(good) - min(good)) / cal.fx if good else None})
+        out[c] = rows
+    return out
+
+
+def seed_summary(rows, f_true):
+    """Per seed: frames ok and median |f err| over them (what the summary table would say
+    with that seed)."""
+    out = []
+    for i, sd in enumerate(SEEDS):
+        fs = [r["f"][i] for r in rows if r["f"][i] is not None]
+        out.append({"seed": sd, "ok": len(fs),
+                    "median_abs_f_rel": float(np.median([abs(f / f_true - 1) for f in fs]))
+                    if fs else None})
+    return out
+
+
+def seeds_markdown(flows, f_true) -> str:
+    """flows: list of (label, seeds() output)."""
+    L = ["### D4. Seed stability of the robust solves\n",
+         "Each frame's CSV solved with `--seed 1..8`: how many seeds give ok, the range of f, "
+         "and its spread (max − min) / f_true over the ok seeds; other statuses seen are listed. "
+         "The last row per table: the median and the largest spread over the frames, and the "
+         "frames whose status depends on the seed.\n"]
+    for label, d in flows:
+        cfgs = list(d)
+        L.append(f"**{label}**\n")
+        L.append("| k | s | " + " | ".join(f"{c}: ok, f min–max (px), spread" for c in cfgs) + " |")
+        L.append("|---|---|" + "---|" * len(cfgs))
+        for i, e0 in enumerate(d[cfgs[0]]):
+            cells = []
+            for c in cfgs:
+                e = d[c][i]
+                other = sorted({x for x in e["statuses"] if x != "ok"})
+                if e["ok"]:
+                    cell = (f"{e['ok']}/{e['of']}, {e['f_min']:.0f}–{e['f_max']:.0f}, "
+                            f"{e['spread_rel'] * 100:.1f}%")
+                else:
+                    cell = f"0/{e['of']}"
+                if other:
+                    cell += " (" + ", ".join(other) + ")"
+                cells.append(cell)
+            L.append(f"| {e0['k']} | {e0['s']} | " + " | ".join(cells) + " |")
+        cells = []
+        for c in cfgs:
+            sp = [e["spread_rel"] for e in d[c] if e["spread_rel"] is not None]
+            mixed = sum(0 < e["ok"] < e["of"] for e in d[c])
+            cells.append(f"median {np.median(sp) * 100:.1f}%, max {max(sp) * 100:.1f}%; "
+                         f"status varies on {mixed}" if sp else "—")
+        L.append("| all | | " + " | ".join(cells) + " |")
+        L.append("")
+        for c in cfgs:
+            per = seed_summary(d[c], f_true)
+            L.append(f"`{c}`, the whole run (15 frames) per seed: ok / median |f err| = "
+                     + "; ".join(f"seed {x['seed']}: {x['ok']}, {x['median_abs_f_rel'] * 100:.1f}%"
+                                 for x in per) + ".\n")
+    return "\n".join(L)
 
 
 def _window(traj, times, k, s):
@@ -185,7 +253,7 @@ def markdown(d, f_true) -> str:
     steps = sorted({int(k.split("|")[2]) for k in d["sensitivity"]})
     L.append("| config | σ (px/frame) | " + " | ".join(f"s = {s}" for s in steps) + " |")
     L.append("|---|---|" + "---|" * len(steps))
-    for cfg in ("default", "no-robust"):
+    for cfg in DIAG_CONFIGS:
         for sig in SIGMAS:
             cells = []
             for s in steps:
@@ -218,22 +286,17 @@ def markdown(d, f_true) -> str:
              "x −= d u and u −= d a, a the track's acceleration from the same three frames; "
              "`pos`: positions only). Median |f err| over all (k, s) with the failures, and the "
              "medians for s = 1 / 2 / 3. A negative T is the wrong sign (a control).\n")
-    L.append("| readout T | correction | default: all (fails) | default s = 1 / 2 / 3 | no-robust: all (fails) | no-robust s = 1 / 2 / 3 |")
-    L.append("|---|---|---|---|---|---|")
+    cfgs = [c for c in DIAG_CONFIGS if any(k.endswith("|" + c) for k in d["rs_focal"])]
+    L.append("| readout T | correction | " + " | ".join(f"{c}: all (fails) | {c} s = 1 / 2 / 3" for c in cfgs) + " |")
+    L.append("|---|---|" + "---|---|" * len(cfgs))
     keys = sorted({(float(k.split("|")[0]), k.split("|")[1]) for k in d["rs_focal"]})
+    bs = lambda e: " / ".join(pc(e["by_s"].get(str(s))) for s in (1, 2, 3))  # noqa: E731
     for tro, mode in keys:
-        a, b = d["rs_focal"][f"{tro}|{mode}|default"], d["rs_focal"][f"{tro}|{mode}|no-robust"]
-        bs = lambda e: " / ".join(pc(e["by_s"].get(str(s))) for s in (1, 2, 3))  # noqa: E731
-        L.append(f"| {tro * 1000:.0f} ms | {mode} | {pc(a['median_abs_f_rel'])} ({a['fails']}/{a['total']}) | {bs(a)} | "
-                 f"{pc(b['median_abs_f_rel'])} ({b['fails']}/{b['total']}) | {bs(b)} |")
-    L.append("\n### D4. Seed stability of the default (robust) solve\n")
-    L.append("The same CSV, `--seed 1..8`: how many seeds give ok, and the range of f.\n")
-    L.append("| k | s | ok / seeds | f min (px) | f max (px) |")
-    L.append("|---|---|---|---|---|")
-    for e in d["seeds"]:
-        fm = "—" if e["f_min"] is None else f"{e['f_min']:.0f}"
-        fx = "—" if e["f_max"] is None else f"{e['f_max']:.0f}"
-        L.append(f"| {e['k']} | {e['s']} | {e['ok']} / {e['of']} | {fm} | {fx} |")
+        cells = []
+        for c in cfgs:
+            a = d["rs_focal"][f"{tro}|{mode}|{c}"]
+            cells.append(f"{pc(a['median_abs_f_rel'])} ({a['fails']}/{a['total']}) | {bs(a)}")
+        L.append(f"| {tro * 1000:.0f} ms | {mode} | " + " | ".join(cells) + " |")
     L.append("")
     return "\n".join(L)
 
@@ -252,7 +315,9 @@ def subsets(res, run_tum, work, frac=0.85, reps=20):
         d = r["solves"]["default"]
         e = {"k": r["k"], "s": r["s"], "default_status": d["status"],
              "default_f": d["f"], "default_inliers": d["n_inliers"], "n": len(X)}
-        o = run_tum.solve(flowcal, r["csv"], cal, ["--no-reclassify"], None,
+        # --no-refine too: the refinement re-marks the inliers after its fit, with or
+        # without --no-reclassify; only without it are these LMedS's own
+        o = run_tum.solve(flowcal, r["csv"], cal, ["--no-reclassify", "--no-refine"], None,
                           os.path.join(work, "inl_noreclass.csv"))
         if o["status"] == "ok":
             inl = np.loadtxt(os.path.join(work, "inl_noreclass.csv"), skiprows=1).astype(bool)
@@ -278,7 +343,7 @@ def subsets(res, run_tum, work, frac=0.85, reps=20):
 def subsets_markdown(rows, f_true, label) -> str:
     L = [f"### D5. The robust step's inlier choice ({label})\n",
          "Per frame: the default (robust) solve; a plain fit (`--no-robust`) on exactly the "
-         "inliers LMedS picked (`--no-reclassify`); plain fits on 20 random subsets of 85% of "
+         "inliers LMedS picked (`--no-reclassify --no-refine`); plain fits on 20 random subsets of 85% of "
          "the points (median and interquartile range of f). f_true = "
          f"{f_true:.1f} px.\n",
          "| k | s | n | default: status, f (inliers) | plain fit on LMedS inliers: f | random 85% subsets: ok, median f, IQR |",

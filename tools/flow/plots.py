@@ -140,9 +140,9 @@ def points_figure(res, row, path, config=None, label=""):
     return True
 
 
-def focal_figure(panels, path):
-    """panels: list of (res, config, title); f per frame against the truth."""
-    nc = 2
+def focal_figure(panels, path, nc=2):
+    """panels: list of (res, config, title); f per frame (error bars: the library's
+    f_sigma) against the truth, and the fused f (one flow field per frame) as a band."""
     nr = (len(panels) + nc - 1) // nc
     fig, axes = plt.subplots(nr, nc, figsize=(6 * nc, 3.8 * nr), sharey=True, squeeze=False)
     marks = {1: "o", 2: "s", 3: "D"}
@@ -157,8 +157,11 @@ def focal_figure(panels, path):
             ks = np.array([r["k"] for r in rs]) + (s - 2) * 0.08
             fs = np.array([r["solves"][c]["f"] if r["solves"][c]["status"] == "ok" else np.nan
                            for r in rs])
-            ax.plot(ks, np.minimum(fs, ymax), marker=marks.get(s, "o"), ls="-", lw=1,
-                    color=f"C{s - 1}", ms=6, label=f"s = {s}")
+            sd = np.array([(r["solves"][c].get("f_sigma") or np.nan)
+                           if r["solves"][c]["status"] == "ok" else np.nan for r in rs])
+            ax.errorbar(ks, np.minimum(fs, ymax), yerr=np.where(fs > ymax, np.nan, sd),
+                        marker=marks.get(s, "o"), ls="-", lw=1, color=f"C{s - 1}", ms=5,
+                        capsize=2, label=f"s = {s} (±σ_f)")
             clip = ks[fs > ymax]
             if clip.size:
                 ax.plot(clip, [ymax] * clip.size, "^", color=f"C{s - 1}", ms=9)
@@ -167,7 +170,16 @@ def focal_figure(panels, path):
                 ax.plot(fail, [30 + 25 * (s - 1)] * fail.size, "x", color=f"C{s - 1}", ms=9,
                         mew=2)
         ok = sum(r["solves"][c]["status"] == "ok" for r in res["rows"])
-        ax.set_title(f"{title}: {ok}/{len(res['rows'])} ok", fontsize=10)
+        fused = [e for e in res.get("fusion", []) if e["config"] == c
+                 and e["set"].startswith("per frame") and e["fuse"]["status"] == "ok"]
+        ftxt = ""
+        if fused:
+            fu = fused[0]["fuse"]
+            ax.axhline(fu["f"], color="m", ls="--", lw=1.2,
+                       label=f"fused, 1 field/frame: {fu['f']:.0f} ± {fu['f_sigma']:.0f}")
+            ax.axhspan(fu["f"] - fu["f_sigma"], fu["f"] + fu["f_sigma"], color="m", alpha=0.15)
+            ftxt = f"; fused {fused[0]['f_rel'] * 100:+.1f}%"
+        ax.set_title(f"{title}: {ok}/{len(res['rows'])} ok{ftxt}", fontsize=10)
         ax.set_xlabel("frame k")
         ax.set_ylabel("estimated f (px)")
         ax.set_ylim(0, ymax * 1.05)
@@ -200,18 +212,20 @@ def make_all(res, outdir, res_rs=None):
             p = os.path.join(outdir, f"points_k{key[0]}_s{key[1]}.png")
             if points_figure(res, rows[key], p, label="plain flow, "):
                 made.append(p)
-    panels = [(res, res["primary"], "plain flow, `default`"), (res, "no-robust", "plain flow, `no-robust`")]
+    cfgs = ("default", "fixed-focal", "no-robust")
+    panels = [(res, c, f"plain flow, `{c}`") for c in cfgs]
     if res_rs is not None:
         rr = {(r["k"], r["s"]): r for r in res_rs["rows"]}
         for key in ((4, 3), (4, 1)):
             if key in rr:
                 p = os.path.join(outdir, f"points_rs_k{key[0]}_s{key[1]}.png")
-                if points_figure(res_rs, rr[key], p, config="no-robust",
+                if points_figure(res_rs, rr[key], p, config=res_rs["primary"],
                                  label=f"rolling-shutter corrected {res_rs['rs_readout'] * 1000:.0f} ms, "):
                     made.append(p)
         t = f"RS-corrected {res_rs['rs_readout'] * 1000:.0f} ms"
-        panels += [(res_rs, res_rs["primary"], f"{t}, `default`"), (res_rs, "no-robust", f"{t}, `no-robust`")]
+        panels += [(res_rs, c, f"{t}, `{c}`") for c in cfgs]
     p = os.path.join(outdir, "focal.png")
-    focal_figure([pp for pp in panels if pp[1] in pp[0]["configs"]], p)
+    panels = [pp for pp in panels if pp[1] in pp[0]["configs"]]
+    focal_figure(panels, p, nc=3 if len(panels) > 4 else 2)
     made.append(p)
     return made

@@ -16,7 +16,11 @@ For every frame k and step s (s = 1, 2, 3 where frames k-s and k+s exist):
      three-point derivative as the flow applied to the poses at t_{k-s}, t_k, t_{k+s};
   4. a check of the conventions and of the tracks: the flow predicted from the truth
      and the Kinect depth of each tracked point against the measured flow, and the
-     tracked points at frame k+s against their projection by the true poses.
+     tracked points at frame k+s against their projection by the true poses;
+  5. the focal lengths of successive frames fused into one by `flowcal fuse` (the
+     library's flowcal_fusion_add(): Kalman filter, 3-sigma gate, challenger restart),
+     per step s over k, and with one flow field per frame k (its largest s, so that no
+     frame is counted twice), for every configuration and both flows.
 Outputs: docs/tum_results.md (tables and discussion; the discussion text is kept
 between the markers and only the tables are regenerated), docs/tum_results.json
 (every number; tests/real reads its bounds from the test file, not from here),
@@ -58,7 +62,12 @@ CONFIGS = {
     "no-robust": ["--no-robust"],
     "kappa": ["KAPPA"],
     "no-robust+kappa": ["--no-robust", "KAPPA"],
+    # TUM's focal length is constant: f unknown, fdot = 0 (FLOWCAL_MODEL_FIXED_FOCAL)
+    "fixed-focal": ["--fixed-focal"],
 }
+PER_FRAME = ("default", "no-robust", "fixed-focal")   # configurations with per-frame tables
+FUSE_CONFIGS = ("default", "fixed-focal", "no-robust")
+FUSION_TARGET = 0.03   # issue 9: fused focal length within 3% of the calibration
 PRIMARY = "default"
 RS_READOUT = 0.020   # s: Kinect v1 RGB readout that best explains the truth (diagnostics D3)
 
@@ -81,8 +90,11 @@ def find_flowcal(path: str | None) -> str:
     return exe
 
 
-def library_version() -> str:
-    """HEAD commit of the repository and whether src/ or include/ differ from it."""
+def library_version(label: str | None = None) -> str:
+    """HEAD commit of the repository and whether src/ or include/ differ from it (what a
+    fresh build of this tree gets); `label` (--library) for a binary built elsewhere."""
+    if label:
+        return label
     try:
         head = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
                               capture_output=True, text=True).stdout.strip()
@@ -102,12 +114,74 @@ def solve(flowcal: str, csv: str, cal, extra, points=None, inliers=None) -> dict
     cmd.append(csv)
     r = subprocess.run(cmd, capture_output=True, text=True)
     try:
-        out = json.loads(r.stdout.strip().splitlines()[-1])
+        line = r.stdout.strip().splitlines()[-1]
+        out = json.loads(line)
     except (ValueError, IndexError):
         raise RuntimeError(f"flowcal gave no JSON (exit {r.returncode}): {r.stderr}")
     if (r.returncode == 0) != (out.get("status") == "ok"):
         raise RuntimeError(f"flowcal exit {r.returncode} with status {out.get('status')}")
     out["cmd"] = " ".join(cmd)
+    out["json_line"] = line   # verbatim, for `flowcal fuse`
+    return out
+
+
+def fuse(flowcal: str, lines, drift=None, gate=None) -> dict:
+    """`flowcal fuse` on the given `flowcal solve` JSON lines (in this order)."""
+    cmd = [flowcal, "fuse"]
+    if drift is not None:
+        cmd += ["--drift", f"{drift:g}"]
+    if gate is not None:
+        cmd += ["--gate", f"{gate:g}"]
+    r = subprocess.run(cmd, input="".join(x + "\n" for x in lines), capture_output=True,
+                       text=True)
+    try:
+        out = json.loads(r.stdout.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        raise RuntimeError(f"flowcal fuse gave no JSON (exit {r.returncode}): {r.stderr}")
+    if (r.returncode == 0) != (out.get("status") == "ok") or len(out["fate"]) != len(lines):
+        raise RuntimeError(f"flowcal fuse: exit {r.returncode}, {out}")
+    out["cmd"] = " ".join(cmd)
+    return out
+
+
+def fusion_sets(res):
+    """The frame sequences fused: per step s (every k, in time order), and one flow field
+    per frame k (the largest s there is for that k, so no frame is used twice)."""
+    rows = sorted(res["rows"], key=lambda r: (r["k"], r["s"]))
+    sets = {f"s = {s}": [r for r in rows if r["s"] == s] for s in sorted({r["s"] for r in rows})}
+    best = {}
+    for r in rows:
+        if r["k"] not in best or r["s"] > best[r["k"]]["s"]:
+            best[r["k"]] = r
+    sets["per frame (largest s)"] = [best[k] for k in sorted(best)]
+    return sets
+
+
+def fusion(res, configs=FUSE_CONFIGS, drift=None, gate=None):
+    """Fused f per configuration and frame set; errors against f_true."""
+    out = []
+    f_true = res["f_true"]
+    for c in configs:
+        if c not in res["configs"]:
+            continue
+        for name, rows in fusion_sets(res).items():
+            sol = [r["solves"][c] for r in rows]
+            fu = fuse(res["flowcal"], [o["json_line"] for o in sol], drift, gate)
+            # the same frames in reverse order: the filter's answer should not depend on it
+            rev = fuse(res["flowcal"], [o["json_line"] for o in sol[::-1]], drift, gate)
+            okf = [o["f"] for o in sol if o["status"] == "ok"]
+            e = {"config": c, "set": name, "frames_in": [[r["k"], r["s"]] for r in rows],
+                 "statuses": [o["status"] for o in sol], "fuse": fu, "fuse_reversed": rev,
+                 "median_f_ok": float(np.median(okf)) if okf else None}
+            if fu["status"] == "ok":
+                e["f_rel"] = (fu["f"] - f_true) / f_true
+                e["z"] = (fu["f"] - f_true) / fu["f_sigma"] if fu["f_sigma"] else None
+                e["target_met"] = abs(e["f_rel"]) <= FUSION_TARGET
+            if rev["status"] == "ok":
+                e["f_rel_reversed"] = (rev["f"] - f_true) / f_true
+            if okf:
+                e["median_f_ok_rel"] = (e["median_f_ok"] - f_true) / f_true
+            out.append(e)
     return out
 
 
@@ -143,7 +217,8 @@ def depth_files(data):
 
 
 def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work="/tmp/flowcal_tum",
-             steps=STEPS, configs=None, offset=TIME_OFFSET, progress=True, rs_readout=0.0):
+             steps=STEPS, configs=None, offset=TIME_OFFSET, progress=True, rs_readout=0.0,
+             library=None):
     """Runs the whole evaluation; returns a dict (also what goes to the JSON)."""
     import cv2
     configs = CONFIGS if configs is None else configs
@@ -187,6 +262,7 @@ def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work="/tmp/fl
                 if os.path.exists(p):
                     os.remove(p)
             est = solve(flowcal, csv, cal, extra, pts, inl)
+            est["f_true"] = f_true
             est["err"] = errors(est, f_true, om5, v5)
             est["err_win"] = errors(est, f_true, omw, vw)
             est["points_csv"], est["inliers_csv"] = pts, inl
@@ -221,7 +297,7 @@ def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work="/tmp/fl
     return {"data": os.path.abspath(data), "calib": os.path.abspath(calib), "flowcal": flowcal,
             "offset_s": offset, "f_true": cal.fx, "pp": [cal.cx, cal.cy], "rows": rows,
             "configs": {k: v for k, v in configs.items()}, "primary": PRIMARY,
-            "rs_readout": rs_readout, "library": library_version(),
+            "rs_readout": rs_readout, "library": library_version(library),
             "_seq": seq, "_cal": cal}
 
 
@@ -234,12 +310,17 @@ def summary(res, config):
         oe = [o["err"]["omega_rel"] for o in ok]
         oew = [o["err_win"]["omega_rel"] for o in ok]
         ve = [o["err"]["v_deg"] for o in ok]
+        # |f - f_true| <= 3 f_sigma: are the library's error bars honest?
+        cov = [abs(o["f"] - o["f_true"]) <= 3 * o["f_sigma"] for o in ok if o.get("f_sigma")]
         vew = [o["err_win"]["v_deg"] for o in ok]
         med = lambda a: float(np.median(a)) if a else None  # noqa: E731
         out[str(s)] = {"frames": len(rs), "ok": len(ok), "median_abs_f_rel": med(fe),
                        "median_omega_rel": med(oe), "median_omega_rel_win": med(oew),
                        "median_v_deg": med(ve), "median_v_deg_win": med(vew),
-                       "median_sigma_px": med([o["sigma_px"] for o in ok if o["sigma_px"]])}
+                       "median_sigma_px": med([o["sigma_px"] for o in ok if o["sigma_px"]]),
+                       "median_f_sigma_rel": med([o["f_sigma"] / o["f"] for o in ok if o.get("f_sigma")]),
+                       "within_3_f_sigma": int(sum(cov)), "with_f_sigma": len(cov),
+                       "statuses": sorted({r["solves"][config]["status"] for r in rs})}
     return out
 
 
@@ -263,24 +344,27 @@ def tables_md(res, per_frame=None, check=True) -> str:
              f"`--pp {res['pp'][0]:.6f},{res['pp'][1]:.6f}`; flow in px/s, so ω is in rad/s. "
              f"Library: {res.get('library', 'unknown')}; binary `{res['flowcal']}`.\n")
     L.append("### Summary per configuration (medians over the frames with status ok)\n")
-    L.append("| config | s | ok / frames | \\|f err\\| | ω err (±5 ms) | ω err (window) | v angle ° (±5 ms) | v angle ° (window) | σ (px) |")
-    L.append("|---|---|---|---|---|---|---|---|---|")
+    L.append("σ_f is the library's standard deviation of f (`f_sigma`); \"within 3σ_f\" counts the ok "
+             "frames with |f − f_true| ≤ 3 σ_f (error bars that are honest would give nearly all).\n")
+    L.append("| config | s | ok / frames | \\|f err\\| | σ_f / f | within 3σ_f | ω err (±5 ms) | ω err (window) | v angle ° (±5 ms) | v angle ° (window) | σ (px) | statuses |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for c in res["configs"]:
         sm = summary(res, c)
         for s, d in sm.items():
             L.append(f"| {c} | {s} | {d['ok']} / {d['frames']} | {_pct(d['median_abs_f_rel'])} | "
+                     f"{_pct(d['median_f_sigma_rel'])} | {d['within_3_f_sigma']} / {d['with_f_sigma']} | "
                      f"{_pct(d['median_omega_rel'], '.0f')} | "
                      f"{_pct(d['median_omega_rel_win'], '.0f')} | "
                      f"{_fmt(d['median_v_deg'], '.0f')} | {_fmt(d['median_v_deg_win'], '.0f')} | "
-                     f"{_fmt(d['median_sigma_px'], '.2f')} |")
+                     f"{_fmt(d['median_sigma_px'], '.2f')} | {', '.join(d['statuses'])} |")
     L.append("")
     for c in (per_frame or res["configs"]):
         L.append(f"### Per frame, configuration `{c}`"
                  + (" (primary: the library's defaults)" if c == res["primary"] else "")
                  + "\n")
-        L.append("| k | s | t − t₀ (ms) | status | n | inliers | σ (px) | f (px) | f err | ḟ (px/s) | "
+        L.append("| k | s | t − t₀ (ms) | status | n | inliers | σ (px) | f (px) | σ_f (px) | f err | err / σ_f | ḟ (px/s) | "
                  "ω est (rad/s) | ω true (rad/s) | ω err | ω err win | v angle | v angle win | cos(v₁₂, ω₁₂) | \\|v₁₂\\|/\\|v\\| |")
-        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         t0 = res["rows"][0]["t"] - res["rows"][0]["k"] * res["rows"][0]["dt_frame"]
         for r in res["rows"]:
             o = r["solves"][c]
@@ -289,12 +373,14 @@ def tables_md(res, per_frame=None, check=True) -> str:
             if o["status"] == "ok":
                 om_est = "(" + ", ".join(f"{x:.2f}" for x in o["omega"]) + ")"
                 L.append(f"| {r['k']} | {r['s']} | {(r['t'] - t0) * 1000:.0f} | ok | {o['n']} | {o['n_inliers']} | "
-                         f"{_fmt(o['sigma_px'] or None, '.2f')} | {o['f']:.1f} | {e['f_rel'] * 100:+.1f}% | {o['fdot']:.0f} | "
+                         f"{_fmt(o['sigma_px'] or None, '.2f')} | {o['f']:.1f} | {_fmt(o.get('f_sigma'), '.1f')} | "
+                         f"{e['f_rel'] * 100:+.1f}% | "
+                         f"{_fmt(o.get('f_sigma') and (o['f'] - r['f_true']) / o['f_sigma'], '+.1f')} | {o['fdot']:.0f} | "
                          f"{om_est} | {om_true} | {e['omega_rel'] * 100:.0f}% | {ew['omega_rel'] * 100:.0f}% | "
                          f"{e['v_deg']:.0f}° | {ew['v_deg']:.0f}° | {r['cos_v12_w12']:.2f} | {r['lateral']:.2f} |")
             else:
                 L.append(f"| {r['k']} | {r['s']} | {(r['t'] - t0) * 1000:.0f} | **{o['status']}** | {o['n']} | "
-                         f"{o['n_inliers']} | — | — | — | — | — | {om_true} | — | — | — | — | {r['cos_v12_w12']:.2f} | {r['lateral']:.2f} |")
+                         f"{o['n_inliers']} | — | — | — | — | — | — | — | {om_true} | — | — | — | — | {r['cos_v12_w12']:.2f} | {r['lateral']:.2f} |")
         L.append("")
     if not check:
         return "\n".join(L)
@@ -316,6 +402,41 @@ def tables_md(res, per_frame=None, check=True) -> str:
     return "\n".join(L)
 
 
+def fusion_md(runs) -> str:
+    """runs: list of (label, res) with res["fusion"] filled."""
+    L = []
+    f_true = runs[0][1]["f_true"]
+    L.append(f"Generated by `python3 tools/flow/run_tum.py` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
+             f"(library {runs[0][1].get('library', 'unknown')}). `flowcal fuse` (drift 0, gate 3σ, restart "
+             f"after 3 agreeing rejections) on the `flowcal solve` lines of the frames in time order "
+             f"(k = 1, 2, …); frames whose status is not ok are skipped. f_true = {f_true:.3f} px; "
+             f"target (issue 9): |fused f − f_true| ≤ {FUSION_TARGET * 100:.0f}%. \"median\" is the plain "
+             f"median of the ok frames' f, for comparison; \"reversed\" is `flowcal fuse` on the same "
+             f"lines in the reverse order (k = 7, 6, …). z = (fused f − f_true) / fused σ_f.\n")
+    L.append("| flow | config | frames fused | fused f (px) | σ_f (px) | f err | z | fused / rejected / skipped | fate per frame | reversed: f (err) | median of ok frames | within 3%? |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    ab = {"fused": "F", "rejected": "R", "skipped": "S"}
+    for label, res in runs:
+        for e in res["fusion"]:
+            fu = e["fuse"]
+            fate = " ".join(ab.get(x, x) for x in fu["fate"])
+            if fu["status"] == "ok":
+                cells = (f"{fu['f']:.1f} | {fu['f_sigma']:.1f} | {e['f_rel'] * 100:+.1f}% | {e['z']:+.1f}")
+                met = "**yes**" if e["target_met"] else "no"
+            else:
+                cells, met = f"{fu['status']} | — | — | —", "no"
+            rv = e["fuse_reversed"]
+            rv = f"{rv['f']:.1f} ({e['f_rel_reversed'] * 100:+.1f}%)" if rv["status"] == "ok" else rv["status"]
+            med = "—" if e["median_f_ok"] is None else \
+                f"{e['median_f_ok']:.1f} ({e['median_f_ok_rel'] * 100:+.1f}%)"
+            L.append(f"| {label} | {e['config']} | {e['set']} | {cells} | "
+                     f"{fu['frames']} / {fu['rejected']} / {fu['skipped']} | {fate} | {rv} | {med} | {met} |")
+    L.append("\nFate: F fused, R rejected (outside the gate), S skipped (status not ok); the frame "
+             "sets are, in order: s = 1: k = 1…7; s = 2: k = 2…6; s = 3: k = 3…5; per frame: "
+             + ", ".join(f"(k {k}, s {s})" for k, s in runs[0][1]["fusion"][-1]["frames_in"]) + ".\n")
+    return "\n".join(L)
+
+
 def _replace_section(text, name, body):
     b, e = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
     if b in text and e in text:
@@ -327,13 +448,24 @@ def _replace_section(text, name, body):
 def write_md(res, path, res_rs=None):
     """Regenerates the marked sections of the results page; the prose around them is kept."""
     text = open(path).read() if os.path.isfile(path) else "# flowcal on TUM RGB-D fr1/desk\n"
-    text = _replace_section(text, "tables", tables_md(res, [PRIMARY, "no-robust"]))
+    per = [c for c in PER_FRAME if c in res["configs"]]
+    text = _replace_section(text, "tables", tables_md(res, per))
     if res_rs is not None:
-        text = _replace_section(text, "tables-rs", tables_md(res_rs, [PRIMARY, "no-robust"], check=False))
+        text = _replace_section(text, "tables-rs", tables_md(res_rs, per, check=False))
+    if "fusion" in res:
+        runs = [("plain", res)]
+        if res_rs is not None and "fusion" in res_rs:
+            runs.append((f"RS {res_rs['rs_readout'] * 1000:.0f} ms", res_rs))
+        text = _replace_section(text, "fusion", fusion_md(runs))
     if "diagnostics" in res:
         import diagnostics
         dg = res["diagnostics"]
         body = diagnostics.markdown(dg, res["f_true"])
+        if "seeds_plain" in dg:
+            body += "\n" + diagnostics.seeds_markdown(
+                [("plain flow", dg["seeds_plain"])]
+                + ([(f"RS-corrected {res_rs['rs_readout'] * 1000:.0f} ms", dg["seeds_rs"])]
+                   if "seeds_rs" in dg else []), res["f_true"])
         if "subsets_plain" in dg:
             body += "\n" + diagnostics.subsets_markdown(dg["subsets_plain"], res["f_true"], "plain flow")
         if "subsets_rs" in dg and res_rs is not None:
@@ -366,6 +498,9 @@ def main(argv=None):
     ap.add_argument("--data", default=DEFAULT_DATA, help="TUM folder (default ../shared/data/tum-fr1-desk)")
     ap.add_argument("--calib", default=DEFAULT_CALIB)
     ap.add_argument("--flowcal", help="flowcal binary (default $FLOWCAL_BIN or a fresh build)")
+    ap.add_argument("--library", metavar="TEXT",
+                    help="what the binary was built from, for the page (default: this "
+                         "repository's HEAD and whether src/ or include/ are modified)")
     ap.add_argument("--work", default="/tmp/flowcal_tum", help="flows, points, inliers (default %(default)s)")
     ap.add_argument("--docs", default=os.path.join(REPO, "docs"), help="results page and img/ (default docs/)")
     ap.add_argument("--steps", default="1,2,3")
@@ -382,14 +517,19 @@ def main(argv=None):
         raise SystemExit(f"run_tum: data folder not found: {a.data}")
     steps = tuple(int(x) for x in a.steps.split(","))
     try:
-        res = evaluate(a.data, a.calib, a.flowcal, a.work, steps, progress=not a.quiet)
+        res = evaluate(a.data, a.calib, a.flowcal, a.work, steps, progress=not a.quiet,
+                       library=a.library)
         res_rs = None
         if a.rolling_shutter:
             res_rs = evaluate(a.data, a.calib, res["flowcal"], os.path.join(a.work, "rs"), steps,
-                              progress=not a.quiet, rs_readout=a.rolling_shutter)
+                              progress=not a.quiet, rs_readout=a.rolling_shutter,
+                              library=a.library)
     except E.FlowError as e:
         raise SystemExit(f"run_tum: {e}")
     os.makedirs(a.docs, exist_ok=True)
+    for rr in (res, res_rs):
+        if rr is not None:
+            rr["fusion"] = fusion(rr)
     if not a.no_diagnostics:
         import diagnostics
         res["diagnostics"] = diagnostics.run(res, sys.modules[__name__], a.work)
@@ -397,6 +537,7 @@ def main(argv=None):
             if rr is not None:
                 res["diagnostics"][f"subsets_{tag}"] = diagnostics.subsets(
                     rr, sys.modules[__name__], a.work)
+                res["diagnostics"][f"seeds_{tag}"] = diagnostics.seeds(rr, sys.modules[__name__])
     if not a.no_plots:
         import plots
         plots.make_all(res, os.path.join(a.docs, "img"), res_rs)
@@ -411,6 +552,12 @@ def main(argv=None):
             d = summary(rr, c)["all"]
             print(f"{tag:10s} {c:18s} ok {d['ok']}/{d['frames']}  median |f err| "
                   f"{_fmt(d['median_abs_f_rel'] and d['median_abs_f_rel'] * 100, '.1f')}%")
+        for e in rr["fusion"]:
+            fu = e["fuse"]
+            fe = f"{e['f_rel'] * 100:+.1f}%" if fu["status"] == "ok" else fu["status"]
+            print(f"{tag:10s} fuse {e['config']:12s} {e['set']:22s} f {_fmt(fu['f'], '.1f')} "
+                  f"+- {_fmt(fu['f_sigma'], '.1f')} ({fe}) fused/rejected/skipped "
+                  f"{fu['frames']}/{fu['rejected']}/{fu['skipped']}")
     print(f"wrote {os.path.join(a.docs, 'tum_results.md')}")
     return 0
 
