@@ -19,11 +19,16 @@ size_t flowcal_peers_real_size(void)
 }
 
 /* xyuv: n rows of x, y, u, v (flowcal_real, the layout of flowcal_flow).
- * out[0..7] = f, fdot, omega[3], v_dir[3]; info[0..2] = inliers, samples, iterations.
- * Returns the flowcal_status. */
-int flowcal_peers_solve(const flowcal_real *xyuv, size_t n, double cx, double cy,
-                        double noise_ratio, int robust, void *work, size_t work_size,
-                        double out[8], unsigned info[3])
+ * model, refine, focal: flowcal_options' fields of the same names (issue 9).
+ * out[0..7] = f, fdot, omega[3], v_dir[3]; sd[0..5] = f_sigma, fdot_sigma,
+ * omega_sigma[3], v_dir_sigma; info[0..3] = inliers, samples, iterations,
+ * refine_iterations. Returns the flowcal_status. The structs stay on this side of the
+ * call, compiled against the same flowcal.h as the library, so their layout cannot
+ * drift from Python's view. */
+int flowcal_peers_solve_model(const flowcal_real *xyuv, size_t n, double cx, double cy,
+                              double noise_ratio, int robust, int model, int refine,
+                              double focal, void *work, size_t work_size, double out[8],
+                              double sd[6], unsigned info[4])
 {
     flowcal_options opt;
     flowcal_result res;
@@ -34,11 +39,15 @@ int flowcal_peers_solve(const flowcal_real *xyuv, size_t n, double cx, double cy
     opt.cy = (flowcal_real)cy;
     opt.noise_ratio = (flowcal_real)noise_ratio;
     opt.robust = robust;
+    opt.model = (flowcal_model)model;
+    opt.refine = refine;
+    opt.focal = (flowcal_real)focal;
     st = flowcal_solve((const flowcal_flow *)(const void *)xyuv, n, &opt, work, work_size,
                        &res, NULL, NULL, NULL);
     info[0] = (unsigned)res.n_inliers;
     info[1] = res.samples;
     info[2] = res.iterations;
+    info[3] = res.refine_iterations;
     if (st == FLOWCAL_OK) {
         out[0] = (double)res.calib.f;
         out[1] = (double)res.calib.fdot;
@@ -46,8 +55,30 @@ int flowcal_peers_solve(const flowcal_real *xyuv, size_t n, double cx, double cy
             out[2 + i] = (double)res.calib.omega[i];
             out[5 + i] = (double)res.calib.v_dir[i];
         }
+        sd[0] = (double)res.f_sigma;
+        sd[1] = (double)res.fdot_sigma;
+        for (i = 0; i < 3; i++) {
+            sd[2 + i] = (double)res.omega_sigma[i];
+        }
+        sd[5] = (double)res.v_dir_sigma;
     }
     return (int)st;
+}
+
+/* The default options but for robust (issue 7's entry point). info[0..2] as above. */
+int flowcal_peers_solve(const flowcal_real *xyuv, size_t n, double cx, double cy,
+                        double noise_ratio, int robust, void *work, size_t work_size,
+                        double out[8], unsigned info[3])
+{
+    double sd[6];
+    unsigned info4[4];
+    int st = flowcal_peers_solve_model(xyuv, n, cx, cy, noise_ratio, robust,
+                                       (int)FLOWCAL_MODEL_FREE, 1, 0.0, work, work_size,
+                                       out, sd, info4);
+    info[0] = info4[0];
+    info[1] = info4[1];
+    info[2] = info4[2];
+    return st;
 }
 
 /* The parameters of scene_random(seed, fmin, fmax, flow_px) (tests/scene.c):

@@ -1,31 +1,42 @@
 #!/usr/bin/env python3
-"""peers.py - flowcal against two-view focal-length estimators on the same data (issue 7).
+"""peers.py - flowcal against two-view focal-length estimators, same data (issues 7, 9).
 
 Scenes: the parameters (f, fdot, principal point, omega, v) are those of tests/scene.c's
-scene_random(seed, 400, 1500, 4), read through libflowcal_peers.so (bench/). Points are
+scene_random(seed, 400, 1500, 4), read through libflowcal_peers.so (bench/); issue 9's
+scenarios draw the median flow (scene_random's flow_px) per scene uniformly in 2..5 px
+per frame from a generator seeded by the seed alone. Points are
 drawn here (uniform pixel in 640x480, depth uniform in [2, 6]) and both views are
 synthesised exactly from the true motion at t = -dt/2 and +dt/2 (dt = 1 frame unless a
 scenario says otherwise): in the OpenCV camera frame a static point moves as
 Xdot = -omega x X - v, which integrates in closed form (Rodrigues), and
 u(t) = f(t) X/Z + cx with f(t) = f + fdot t. Gaussian noise of sd sigma px is added to
 both views' positions. An outlier's second view is its first plus a random vector of
-outlier_speed * (0.5 .. 1.5) * dt px (outlier_speed = 16 px/frame, as in scene.c).
+outlier_speed * (0.5 .. 1.5) * dt px (outlier_speed = 4 flow_px: 16 px/frame, as in
+scene.c, where flow_px = 4).
 
 Methods, all on the same noisy correspondences:
   flowcal          flowcal_solve (robust default options) on the midpoints and the
                    differences / dt, noise_ratio = 2 (sd of (p2-p1)/dt over sd of
-                   (p1+p2)/2 for dt = 1), through ctypes (libflowcal_peers.so)
+                   (p1+p2)/2 for dt = 1), through ctypes (libflowcal_peers.so); also
+                   robust = 0, and (issue 9) opt.model = FLOWCAL_MODEL_FIXED_FOCAL
+                   (fdot = 0, what the peers assume) and opt.refine = 0 (the closed
+                   form of §5 without Levenberg-Marquardt, the behaviour before issue 9).
+                   Any status but ok (focal_undetermined included) is a failure.
   poselib          estimate_shared_focal_relative_pose (6-point shared focal, LO-RANSAC
                    + bundle), default RANSAC options, and with min/max iterations 20/100
   cv-lmeds         cv2.findFundamentalMat(FM_LMEDS) + Bougnoux (poselib's
                    focals_from_fundamental; sqrt(f1 f2))
   cv-magsac        cv2.findFundamentalMat(USAC_MAGSAC, 1 px, 0.999) + Bougnoux
 
-Peers assume one focal length for both views; only the 'zoom' scenario has fdot != 0.
+Peers assume one focal length for both views; only the 'zoom' scenarios have fdot != 0.
+Every method of a run sees the same flows (seed s of scenario i: numpy generator
+s * 1000 + i). Time is the wall time of one Python call, binding overhead included.
 
 Usage (after cmake -S bench -B build-bench && cmake --build build-bench):
   python3 tools/peers/peers.py [--lib build-bench/libflowcal_peers.so] [--trials 100]
                                [--scenarios 0,3] [--skip-slow]    markdown on stdout
+                               [--methods 0,2,6] [--csv FILE]     subset; per-scene rows
+  python3 tools/peers/peers.py --issue9 --trials 500 --csv FILE   issue 9's scenarios
   python3 tools/peers/peers.py --cli build/tools/flowcal         ctypes vs the CLI
   python3 tools/peers/peers.py --icount M --scenarios S --seed K --reps R
                                (for tools/peers/icount.sh under valgrind)
@@ -49,7 +60,8 @@ STATUS_NAMES = {0: 'ok', -3: 'too_few_points', -5: 'degenerate_data',
                 -6: 'no_translation', -7: 'no_forward_motion', -8: 'no_lateral_motion',
                 -9: 'degenerate_rotation', -10: 'no_real_focal', -11: 'no_convergence',
                 -12: 'too_few_inliers', -13: 'no_depth', -14: 'no_consensus', -15: 'inconsistent', -16: 'focal_undetermined'}
-flowcal_status_count = collections.Counter()
+flowcal_status_count = collections.defaultdict(collections.Counter)  # per method
+flowcal_last = {}  # per method: status, f_sigma of the last call (for --csv)
 
 
 # ---------------------------------------------------------------------------- flowcal
@@ -66,6 +78,12 @@ class Flowcal:
             ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double, ctypes.c_double,
             ctypes.c_double, ctypes.c_int, ctypes.c_void_p, ctypes.c_size_t,
             ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_uint)]
+        L.flowcal_peers_solve_model.restype = ctypes.c_int
+        L.flowcal_peers_solve_model.argtypes = [
+            ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double, ctypes.c_double,
+            ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double,
+            ctypes.c_void_p, ctypes.c_size_t, ctypes.POINTER(ctypes.c_double),
+            ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_uint)]
         L.flowcal_peers_scene.restype = None
         L.flowcal_peers_scene.argtypes = [ctypes.c_ulonglong, ctypes.c_double,
                                           ctypes.c_double, ctypes.c_double,
@@ -73,27 +91,30 @@ class Flowcal:
         rs = L.flowcal_peers_real_size()
         self.dtype = np.float64 if rs == 8 else np.float32
         self.out = (ctypes.c_double * 8)()
-        self.info = (ctypes.c_uint * 3)()
+        self.sd = (ctypes.c_double * 6)()
+        self.info = (ctypes.c_uint * 4)()
         self.work = None
         self.work_n = -1
 
-    def scene(self, seed):
+    def scene(self, seed, flow_px=4.0):
         p = (ctypes.c_double * 15)()
-        self.lib.flowcal_peers_scene(seed, 400.0, 1500.0, 4.0, p)
+        self.lib.flowcal_peers_scene(seed, 400.0, 1500.0, flow_px, p)
         return dict(f=p[0], fdot=p[1], cx=p[2], cy=p[3], omega=np.array(p[4:7]),
                     v=np.array(p[7:10]), width=p[10], height=p[11], zmin=p[12],
                     zmax=p[13], outlier_speed=p[14])
 
-    def solve(self, xyuv, cx, cy, noise_ratio, robust=1):
+    def solve(self, xyuv, cx, cy, noise_ratio, robust=1, model=0, refine=1, focal=0.0):
+        """status, f (nan unless ok); self.sd[0] is f_sigma after an ok solve."""
         n = xyuv.shape[0]
         if n != self.work_n:
             size = self.lib.flowcal_peers_workspace(n)
             self.work = ctypes.create_string_buffer(size)
             self.work_n = n
         a = np.ascontiguousarray(xyuv, dtype=self.dtype)
-        st = self.lib.flowcal_peers_solve(a.ctypes.data, n, cx, cy, noise_ratio, robust,
-                                          self.work, ctypes.sizeof(self.work), self.out,
-                                          self.info)
+        st = self.lib.flowcal_peers_solve_model(a.ctypes.data, n, cx, cy, noise_ratio,
+                                                robust, model, refine, focal, self.work,
+                                                ctypes.sizeof(self.work), self.out,
+                                                self.sd, self.info)
         return st, (self.out[0] if st == 0 else float('nan'))
 
 
@@ -172,23 +193,22 @@ def run_cv(p1, p2, cx, cy, method):
 def make_methods(fc, noise_ratio_of_dt):
     fast = {'min_iterations': 20, 'max_iterations': 100}
 
-    def m_flowcal(p1, p2, sc, dt):
-        mid = 0.5 * (p1 + p2)
-        vel = (p2 - p1) / dt
-        st, f = fc.solve(np.hstack([mid, vel]), sc['cx'], sc['cy'], noise_ratio_of_dt(dt))
-        flowcal_status_count[STATUS_NAMES.get(st, str(st))] += 1
-        return f
+    def flowcal(name, **kw):
+        def m(p1, p2, sc, dt):
+            mid = 0.5 * (p1 + p2)
+            vel = (p2 - p1) / dt
+            st, f = fc.solve(np.hstack([mid, vel]), sc['cx'], sc['cy'],
+                             noise_ratio_of_dt(dt), **kw)
+            flowcal_status_count[name][STATUS_NAMES.get(st, str(st))] += 1
+            flowcal_last[name] = (STATUS_NAMES.get(st, str(st)),
+                                  fc.sd[0] if st == 0 else float('nan'))
+            return f
+        return (name, m)
 
-    def m_flowcal_ls(p1, p2, sc, dt):
-        mid = 0.5 * (p1 + p2)
-        vel = (p2 - p1) / dt
-        st, f = fc.solve(np.hstack([mid, vel]), sc['cx'], sc['cy'], noise_ratio_of_dt(dt),
-                         robust=0)
-        return f
-
+    # indices 0..5 are issue 7's (tools/peers/icount.sh uses them); issue 9 appends
     return [
-        ('flowcal (robust)', m_flowcal),
-        ('flowcal (robust=0)', m_flowcal_ls),
+        flowcal('flowcal (robust)'),
+        flowcal('flowcal (robust=0)', robust=0),
         ('poselib shared-focal (default RANSAC)',
          lambda p1, p2, sc, dt: run_poselib(p1, p2, sc['cx'], sc['cy'], {})),
         ('poselib shared-focal (iterations 20..100)',
@@ -197,13 +217,16 @@ def make_methods(fc, noise_ratio_of_dt):
          lambda p1, p2, sc, dt: run_cv(p1, p2, sc['cx'], sc['cy'], 'lmeds')),
         ('OpenCV USAC_MAGSAC + Bougnoux',
          lambda p1, p2, sc, dt: run_cv(p1, p2, sc['cx'], sc['cy'], 'magsac')),
+        flowcal('flowcal (robust, model = fixed focal)', model=1),
+        flowcal('flowcal (robust, refine = 0)', refine=0),
     ]
 
 
 # ---------------------------------------------------------------------------- driver
 
 SCENARIOS = [
-    # name, n, sigma px, outlier share, zoom (fdot/f per frame or None = 0), dt frames
+    # name, n, sigma px, outlier share, zoom (fdot/f per frame), dt frames[, median
+    # flow px/frame: a number, or (lo, hi) drawn per scene; default 4]
     ('no outliers', 200, 0.1, 0.0, 0.0, 1.0),
     ('25% outliers', 200, 0.1, 0.25, 0.0, 1.0),
     ('zoom 1%/frame, 25% outliers', 200, 0.1, 0.25, 0.01, 1.0),
@@ -211,7 +234,31 @@ SCENARIOS = [
     ('noise 0.05 px, 25% outliers', 200, 0.05, 0.25, 0.0, 1.0),
     ('noise 0.2 px, 25% outliers', 200, 0.2, 0.25, 0.0, 1.0),
     ('wider baseline dt = 4 frames, 25% outliers', 200, 0.1, 0.25, 0.0, 4.0),
+    # issue 9 (7..14): small motion, constant focal and zooming
+    ('i9 constant f, n = 100, no outliers', 100, 0.1, 0.0, 0.0, 1.0, (2.0, 5.0)),
+    ('i9 constant f, n = 100, 20% outliers', 100, 0.1, 0.2, 0.0, 1.0, (2.0, 5.0)),
+    ('i9 constant f, n = 1000, no outliers', 1000, 0.1, 0.0, 0.0, 1.0, (2.0, 5.0)),
+    ('i9 constant f, n = 1000, 20% outliers', 1000, 0.1, 0.2, 0.0, 1.0, (2.0, 5.0)),
+    ('i9 zoom 1%/frame, n = 100, no outliers', 100, 0.1, 0.0, 0.01, 1.0, (2.0, 5.0)),
+    ('i9 zoom 1%/frame, n = 100, 20% outliers', 100, 0.1, 0.2, 0.01, 1.0, (2.0, 5.0)),
+    ('i9 zoom 1%/frame, n = 1000, no outliers', 1000, 0.1, 0.0, 0.01, 1.0, (2.0, 5.0)),
+    ('i9 zoom 1%/frame, n = 1000, 20% outliers', 1000, 0.1, 0.2, 0.01, 1.0, (2.0, 5.0)),
 ]
+ISSUE9 = list(range(7, 15))
+
+
+def scenario(si):
+    """name, n, sigma, out_frac, zoom, dt, flow (a number or a (lo, hi) range)."""
+    row = SCENARIOS[si]
+    return row[:6] + ((row[6] if len(row) > 6 else 4.0),)
+
+
+def scene_of(fc, seed, flow):
+    """The scene of a seed; a (lo, hi) flow is drawn from a generator of the seed alone,
+    so every method and every scenario sees the same scene for the same seed."""
+    if isinstance(flow, tuple):
+        flow = flow[0] + (flow[1] - flow[0]) * np.random.default_rng(seed).random()
+    return fc.scene(seed, flow)
 
 
 def main():
@@ -220,7 +267,15 @@ def main():
     ap.add_argument('--lib', default=os.path.join(here, '..', '..', 'build-bench',
                                                   'libflowcal_peers.so'))
     ap.add_argument('--trials', type=int, default=100)
-    ap.add_argument('--scenarios', default='all', help='comma list of indices')
+    ap.add_argument('--scenarios', default='all',
+                    help='comma list of indices (all: issue 7\'s, 0..6)')
+    ap.add_argument('--issue9', action='store_true',
+                    help='issue 9\'s scenarios (%d..%d) instead of --scenarios'
+                         % (ISSUE9[0], ISSUE9[-1]))
+    ap.add_argument('--methods', default='all',
+                    help='comma list of method indices (0..7) for the tables')
+    ap.add_argument('--csv', default='',
+                    help='also write one row per scene and method to this file')
     ap.add_argument('--skip-slow', action='store_true',
                     help='skip flowcal robust=0 row')
     ap.add_argument('--icount', type=int, default=-1, metavar='METHOD',
@@ -241,9 +296,10 @@ def main():
         import subprocess
         import tempfile
         worst = 0.0
-        for si, (name, n, sigma, out_frac, zoom, dt) in enumerate(SCENARIOS):
+        for si in range(len(SCENARIOS)):
+            name, n, sigma, out_frac, zoom, dt, flow = scenario(si)
             for seed in range(1, 6):
-                sc = fc.scene(seed)
+                sc = scene_of(fc, seed, flow)
                 rng = np.random.default_rng(seed * 1000 + si)
                 p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=zoom * sc['f'])
                 xyuv = np.hstack([0.5 * (p1 + p2), (p2 - p1) / dt])
@@ -269,8 +325,8 @@ def main():
         return
     if args.icount >= 0:
         si = int(args.scenarios)
-        name, n, sigma, out_frac, zoom, dt = SCENARIOS[si]
-        sc = fc.scene(args.seed)
+        name, n, sigma, out_frac, zoom, dt, flow = scenario(si)
+        sc = scene_of(fc, args.seed, flow)
         rng = np.random.default_rng(args.seed * 1000 + si)
         p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=zoom * sc['f'])
         mname, fn = methods[args.icount]
@@ -278,19 +334,24 @@ def main():
             f = fn(p1, p2, sc, dt)
         print('%s seed %d: f = %.3f (true %.3f)' % (mname, args.seed, f, sc['f']))
         return
+    if args.methods != 'all':
+        methods = [methods[int(i)] for i in args.methods.split(',')]
     if args.skip_slow:
         methods = [m for m in methods if 'robust=0' not in m[0]]
-    idx = range(len(SCENARIOS)) if args.scenarios == 'all' else \
+    idx = ISSUE9 if args.issue9 else range(7) if args.scenarios == 'all' else \
         [int(i) for i in args.scenarios.split(',')]
+    csv = open(args.csv, 'w') if args.csv else None
+    if csv:
+        csv.write('scenario,seed,method,f_true,f_est,err,status,f_sigma,ms\n')
     print('poselib %s, OpenCV %s, numpy %s, python %s; %d trials per scenario '
           '(seeds 1..%d)\n' % (poselib.__version__, cv2.__version__, np.__version__,
                                sys.version.split()[0], args.trials, args.trials))
     for si in idx:
-        name, n, sigma, out_frac, zoom, dt = SCENARIOS[si]
+        name, n, sigma, out_frac, zoom, dt, flow = scenario(si)
         rows = {m[0]: ([], []) for m in methods}
         flowcal_status_count.clear()
         for seed in range(1, args.trials + 1):
-            sc = fc.scene(seed)
+            sc = scene_of(fc, seed, flow)
             fdot = zoom * sc['f']
             rng = np.random.default_rng(seed * 1000 + si)
             p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=fdot)
@@ -304,12 +365,19 @@ def main():
                 err = (f - sc['f']) / sc['f'] if np.isfinite(f) else float('nan')
                 rows[mname][0].append(err)
                 rows[mname][1].append(t1 - t0)
-        print('### %s (n = %d, sigma = %.2f px, outliers %d%%, fdot = %s, dt = %g)\n'
+                if csv:
+                    st, fs = flowcal_last.pop(mname, ('', float('nan')))
+                    csv.write('%d,%d,"%s",%.17g,%.17g,%.17g,%s,%.17g,%.6f\n'
+                              % (si, seed, mname, sc['f'], f, err, st, fs,
+                                 1e3 * (t1 - t0)))
+        print('### %s (n = %d, sigma = %.2f px, outliers %d%%, fdot = %s, dt = %g, '
+              'median flow %s px/frame)\n'
               % (name, n, sigma, round(100 * out_frac),
-                 ('%g%% of f per frame' % (100 * zoom)) if zoom else '0', dt))
+                 ('%g%% of f per frame' % (100 * zoom)) if zoom else '0', dt,
+                 ('%g..%g' % flow) if isinstance(flow, tuple) else '%g' % flow))
         print('| method | median abs focal err (failed = inf) | RMS focal err (non-failed) | '
-              'failure rate | median ms / call |')
-        print('|---|---:|---:|---:|---:|')
+              'failure rate | median ms / call | median abs focal err (non-failed) |')
+        print('|---|---:|---:|---:|---:|---:|')
         for mname, _ in methods:
             errs = np.array(rows[mname][0])
             ts = np.array(rows[mname][1])
@@ -317,11 +385,19 @@ def main():
             fail = 1.0 - ok.mean()
             med = np.median(np.where(np.isfinite(errs), np.abs(errs), np.inf))
             rms = math.sqrt(np.mean(errs[ok] ** 2)) if ok.any() else float('nan')
-            print('| %s | %.2f%% | %.2f%% | %.0f%% | %.3f |'
-                  % (mname, 100 * med, 100 * rms, 100 * fail, 1e3 * np.median(ts)))
-        print('\nflowcal (robust) statuses: %s\n' % ', '.join(
-            '%s %d' % kv for kv in sorted(flowcal_status_count.items(),
-                                          key=lambda kv: -kv[1])), flush=True)
+            med_ok = np.median(np.abs(errs[ok])) if ok.any() else float('nan')
+            print('| %s | %.2f%% | %.2f%% | %.1f%% | %.3f | %.2f%% |'
+                  % (mname, 100 * med, 100 * rms, 100 * fail, 1e3 * np.median(ts),
+                     100 * med_ok))
+        print()
+        for mname, _ in methods:
+            if mname in flowcal_status_count:
+                print('%s statuses: %s\n' % (mname, ', '.join(
+                    '%s %d' % kv for kv in sorted(flowcal_status_count[mname].items(),
+                                                  key=lambda kv: -kv[1]))))
+        sys.stdout.flush()
+    if csv:
+        csv.close()
 
 
 if __name__ == '__main__':
