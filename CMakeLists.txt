@@ -60,10 +60,25 @@ if(FLOWCAL_EIGENSOLVER STREQUAL "lapacke")
   if(NOT FLOWCAL_LAPACKE_INCLUDE OR NOT FLOWCAL_LAPACKE_LIB)
     message(FATAL_ERROR "FLOWCAL_EIGENSOLVER=lapacke: apt-get install liblapacke-dev")
   endif()
-  target_compile_definitions(flowcal PRIVATE FLOWCAL_USE_LAPACKE=1)
+  # PUBLIC: FLOWCAL_WORKSPACE_SIZE counts the eigen-solver's arrays, so a program must
+  # see the backend the library was built with (as it sees the real type).
+  target_compile_definitions(flowcal PUBLIC FLOWCAL_USE_LAPACKE=1)
   target_include_directories(flowcal PRIVATE ${FLOWCAL_LAPACKE_INCLUDE})
   target_link_libraries(flowcal PUBLIC ${FLOWCAL_LAPACKE_LIB})
 endif()
+# The installed flowcal_config.h says which backend this is by its default, for the
+# pkg-config users, whose flags do not carry the definition.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/include/flowcal_config.h _flowcal_config_h)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS include/flowcal_config.h)
+if(FLOWCAL_EIGENSOLVER STREQUAL "lapacke")
+  string(REPLACE "#define FLOWCAL_USE_LAPACKE 0" "#define FLOWCAL_USE_LAPACKE 1"
+         _flowcal_config_h "${_flowcal_config_h}")
+  if(NOT _flowcal_config_h MATCHES "#define FLOWCAL_USE_LAPACKE 1")
+    message(FATAL_ERROR "include/flowcal_config.h: no default of FLOWCAL_USE_LAPACKE to set")
+  endif()
+endif()
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/install/flowcal_config.h
+     CONTENT "${_flowcal_config_h}" @ONLY)
 find_library(FLOWCAL_LIBM m)
 if(FLOWCAL_LIBM)
   target_link_libraries(flowcal PUBLIC ${FLOWCAL_LIBM})
@@ -82,7 +97,7 @@ endif()
 include(CMakePackageConfigHelpers)
 install(TARGETS flowcal EXPORT flowcal-targets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES include/flowcal.h include/flowcal_config.h
+install(FILES include/flowcal.h ${CMAKE_CURRENT_BINARY_DIR}/install/flowcal_config.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT flowcal-targets NAMESPACE flowcal::
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flowcal)

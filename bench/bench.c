@@ -146,7 +146,7 @@ static void run_lmeds(void *p)
     stage_ctx *c = (stage_ctx *)p;
     flowcal_lmeds_out lm;
     c->st = flowcal_lmeds(c->flow, c->n, &c->T, &c->opt, FLOWCAL_W_SAMPSON, c->kappa2,
-                          c->scratch, c->mask_work, &lm);
+                          c->scratch, c->mask_work, &lm, NULL);
     sink = (double)lm.median;
 }
 
@@ -156,7 +156,7 @@ static void run_fit(void *p)
     flowcal_cw cw;
     uint32_t it;
     c->st = flowcal_fit(c->flow, c->n, c->mask, &c->T_in, &c->opt, FLOWCAL_W_SAMPSON,
-                        c->kappa2_in, &cw, &it);
+                        c->kappa2_in, &cw, &it, NULL);
     sink = (double)cw.w[0] + it;
 }
 
@@ -261,7 +261,7 @@ static int ctx_prepare(stage_ctx *c, const flowcal_flow *flow, const scene *s)
     }
     c->kappa2 = c->T.tau * c->T.tau;
     if (c->n >= 8 && flowcal_lmeds(flow, c->n, &c->T, &c->opt, FLOWCAL_W_SAMPSON,
-                                   c->kappa2, c->scratch, c->mask, &lm) != FLOWCAL_OK) {
+                                   c->kappa2, c->scratch, c->mask, &lm, NULL) != FLOWCAL_OK) {
         return 2;
     }
     c->cw_lmeds = lm.cw;
@@ -270,7 +270,7 @@ static int ctx_prepare(stage_ctx *c, const flowcal_flow *flow, const scene *s)
     }
     c->kappa2_in = c->T_in.tau * c->T_in.tau;
     if (flowcal_fit(flow, c->n, c->mask, &c->T_in, &c->opt, FLOWCAL_W_SAMPSON,
-                    c->kappa2_in, &c->cw_fit, &it) != FLOWCAL_OK) {
+                    c->kappa2_in, &c->cw_fit, &it, NULL) != FLOWCAL_OK) {
         return 4;
     }
     (void)flowcal_normal_matrix(flow, c->n, c->mask, &c->T_in, &c->cw_fit,

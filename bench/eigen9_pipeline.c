@@ -11,9 +11,10 @@ int bench_eigen9_d(const double *A, double *eval, double *evec);
 int bench_eigen9_f(const float *A, float *eval, float *evec);
 
 flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
-                              flowcal_real evec[81])
+                              flowcal_real evec[81], void *work)
 {
     int i;
+    (void)work;
     for (i = 0; i < 81; i++) {
         if (!FLOWCAL_ISFINITE(A[i])) {
             return FLOWCAL_ERR_NONFINITE;

@@ -218,8 +218,10 @@ typedef struct flowcal_result {
 size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
 
 /* The same bound at compile time, for a static buffer:
- *     static unsigned char work[FLOWCAL_WORKSPACE_SIZE(200)];  */
-#define FLOWCAL_WORKSPACE_FIXED 256u
+ *     static unsigned char work[FLOWCAL_WORKSPACE_SIZE(200)];
+ * The fixed part is 256 bytes plus what the eigen-solver backend takes
+ * (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for Jacobi, about 4 KB for LAPACKE). */
+#define FLOWCAL_WORKSPACE_FIXED (256u + FLOWCAL_EIGEN_WORKSPACE)
 #define FLOWCAL_WORKSPACE_SIZE(n) \
     ((size_t)(n) * (sizeof(flowcal_real) + 1u) + FLOWCAL_WORKSPACE_FIXED)
 

@@ -1,9 +1,12 @@
 /*
  * cubic.c - real roots of a cubic, in closed form: the seven-point estimator (§7.1)
  * meets eq. (13) as a cubic in the mixing parameter of its two null vectors.
- * Trigonometric form for three real roots, sign-safe Cardano for one, the quadratic
- * (plus Vieta for the far root) when the leading coefficient is tiny, then a bounded
- * Newton polish on the original coefficients.
+ * One root from the closed forms (trigonometric form for three real roots, sign-safe
+ * Cardano for one) or, when the roots' sizes differ beyond about eps^-1/2, from the
+ * quadratic that holds near the root standing apart; that root is polished and
+ * deflated, and the quotient's quadratic gives the other two, so that a close pair
+ * beside a much larger root keeps its own accuracy (NOTES-DEV.md, decision 14). A
+ * bounded Newton polish on the scaled coefficients last.
  */
 #include "flowcal_internal.h"
 
@@ -31,7 +34,7 @@ static int quadratic(flowcal_real b, flowcal_real c, flowcal_real d, flowcal_rea
     sc = c * c + FLOWCAL_FABS(FLOWCAL_R(4) * b * d);
     if (disc < 0) {
         /* A double root rounds to either sign of disc; within rounding, keep it. */
-        if (disc < -FLOWCAL_R(16) * FLOWCAL_EPS * sc) {
+        if (disc < -FLOWCAL_R(4) * FLOWCAL_EPS * sc) {
             return 0;
         }
         disc = 0;
@@ -46,8 +49,11 @@ static int quadratic(flowcal_real b, flowcal_real c, flowcal_real d, flowcal_rea
     return 2;
 }
 
-/* Roots of the monic x^3 + B x^2 + C x + D via the depressed t^3 + p t + q. */
-static int monic(flowcal_real B, flowcal_real C, flowcal_real D, flowcal_real r[3])
+/* Roots of the monic x^3 + B x^2 + C x + D via the depressed t^3 + p t + q; *keep
+ * gets the index of the root to deflate by (see deflate()), or -1 for a triple root,
+ * where no root is known better than the others. */
+static int monic(flowcal_real B, flowcal_real C, flowcal_real D, flowcal_real r[3],
+                 int *keep)
 {
     const flowcal_real third = FLOWCAL_R(1) / FLOWCAL_R(3);
     flowcal_real sh = B * third;
@@ -71,6 +77,9 @@ static int monic(flowcal_real B, flowcal_real C, flowcal_real D, flowcal_real r[
         r[0] = FLOWCAL_R(2) * u - sh;
         r[1] = -u - sh;
         r[2] = -u - sh;
+        /* the simple root: the double one is known to sqrt(eps) only; no deflation
+         * when p and q are both zero to rounding (a triple root, cbrt(eps) only) */
+        *keep = (FLOWCAL_FABS(p) <= p_err && FLOWCAL_FABS(q) <= q_err) ? -1 : 0;
         return 3;
     }
     if (disc > 0) {
@@ -80,6 +89,7 @@ static int monic(flowcal_real B, flowcal_real C, flowcal_real D, flowcal_real r[
             A = -A;
         }
         r[0] = (A != 0 ? A - tp / A : 0) - sh;
+        *keep = 0;
         return 1;
     }
     {
@@ -87,11 +97,18 @@ static int monic(flowcal_real B, flowcal_real C, flowcal_real D, flowcal_real r[
         flowcal_real s = FLOWCAL_SQRT(-tp);
         flowcal_real arg = -hq / (s * s * s);
         flowcal_real phi;
+        int i;
         arg = arg > 1 ? FLOWCAL_R(1) : (arg < -1 ? FLOWCAL_R(-1) : arg);
         phi = FLOWCAL_ACOS(arg) * third;
         r[0] = FLOWCAL_R(2) * s * FLOWCAL_COS(phi) - sh;
         r[1] = FLOWCAL_R(2) * s * FLOWCAL_COS(phi - FLOWCAL_R(2) * PI_3) - sh;
         r[2] = FLOWCAL_R(2) * s * FLOWCAL_COS(phi + FLOWCAL_R(2) * PI_3) - sh;
+        *keep = 0;
+        for (i = 1; i < 3; i++) {
+            if (FLOWCAL_FABS(r[i]) > FLOWCAL_FABS(r[*keep])) {
+                *keep = i; /* the largest */
+            }
+        }
         return 3;
     }
 }
@@ -119,11 +136,47 @@ static flowcal_real polish(flowcal_real a, flowcal_real b, flowcal_real c,
     return x;
 }
 
+/*
+ * The closed forms are accurate relative to the largest root only: where a large root
+ * dwarfs two close ones, disc drowns in rounding of the large root's size and the
+ * pair comes out merged, or lost. So one root x is kept, polished until |p(x)| is
+ * rounding, and the other two are the roots of the quotient
+ * a y^2 + q1 y + q0 = p(y) / (y - x). With the cubic scaled to |a| = |d| (the roots'
+ * sizes multiply to 1), |x| >= 1 makes x the largest root and backward deflation
+ * (from d up) stable, |x| < 1 the smallest and forward deflation (from a down) stable:
+ * the remainder p(x) is then charged to a, or to d, and either way the three roots are
+ * those of a cubic within a few eps of p, coefficient by coefficient (Wilkinson,
+ * "Rounding errors in algebraic processes", 1963, on the order of deflation). A
+ * near-double pair that rounds complex here is one root fewer: seven_point.c adds the
+ * cubic's critical points for that case.
+ */
+static int deflate(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_real d,
+                   flowcal_real x, flowcal_real r[3])
+{
+    flowcal_real q1, q0, pair[2];
+    x = polish(a, b, c, d, x);
+    if (FLOWCAL_FABS(x) >= 1) {
+        q0 = -d / x;
+        q1 = (q0 - c) / x;
+    } else {
+        q1 = b + a * x;
+        q0 = c + q1 * x;
+    }
+    if (quadratic(a, q1, q0, pair) == 2) {
+        r[0] = x;
+        r[1] = pair[0];
+        r[2] = pair[1];
+        return 3;
+    }
+    r[0] = x;
+    return 1;
+}
+
 int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_real d,
                         flowcal_real roots[3])
 {
-    flowcal_real scale = amax(amax(a, b), amax(c, d)), r[3], sigma = 1;
-    int n = 0, i;
+    flowcal_real scale = amax(amax(a, b), amax(c, d)), r[3], sigma = 1, x;
+    int n = 0, i, keep = 0;
     if (!(scale > 0) || !FLOWCAL_ISFINITE(scale)) {
         return 0;
     }
@@ -150,33 +203,25 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
         d /= scale;
         if (FLOWCAL_FABS(a) <= FLOWCAL_CBRT(FLOWCAL_EPS) * amax(amax(b, c), d)) {
             /* Roots of very different sizes (ratio beyond about eps^-1/2, where the
-             * discriminant of the monic form drowns in rounding). Small roots solve
-             * b x^2 + c x + d ~ 0 (the a x^3 term is negligible there), large ones
-             * a x^2 + b x + c ~ 0 (d is): up to four candidates, polished and kept only
-             * if they are roots of the whole cubic, each once. This covers one far root,
-             * two (b ~ 0), and a far complex pair (no real far candidate). */
-            flowcal_real cand[4];
-            int nc = quadratic(b, c, d, cand);
-            nc += quadratic(a, b, c, &cand[nc]);
-            for (i = 0; i < nc && n < 3; i++) {
-                flowcal_real x = polish(a, b, c, d, cand[i]), ax = FLOWCAL_FABS(x);
-                flowcal_real fx = ((a * x + b) * x + c) * x + d;
-                flowcal_real terms = ((FLOWCAL_FABS(a) * ax + FLOWCAL_FABS(b)) * ax +
-                                      FLOWCAL_FABS(c)) * ax + FLOWCAL_FABS(d);
-                int dup = 0, j;
-                if (!(FLOWCAL_FABS(fx) <= FLOWCAL_R(1e3) * FLOWCAL_EPS * terms)) {
-                    continue;
-                }
-                for (j = 0; j < n; j++) {
-                    flowcal_real big = amax(x, r[j]);
-                    dup |= FLOWCAL_FABS(x - r[j]) <= FLOWCAL_R(1e3) * FLOWCAL_EPS * big;
-                }
-                if (!dup) {
-                    r[n++] = x;
-                }
+             * discriminant of the monic form drowns in rounding). With |a| = |d| tiny,
+             * one root stands apart in size and is therefore real: if |b| >= |c| the
+             * largest, near -b/a, a root of a x^2 + b x + c ~ 0 (d is negligible
+             * there); else the smallest, near -d/c, a root of b x^2 + c x + d ~ 0 (a
+             * is). The quotient decides whether the other two are real: one far root,
+             * two (b ~ 0), or a far complex pair. */
+            flowcal_real q[2] = {0, 0}; /* set by quadratic(); 0 if it finds none */
+            if (FLOWCAL_FABS(b) >= FLOWCAL_FABS(c)) {
+                (void)quadratic(a, b, c, q);
+                x = q[0]; /* the larger (b^2 > 4 |a c| here: both real) */
+            } else {
+                x = quadratic(b, c, d, q) == 2 ? q[1] : q[0]; /* the smaller */
             }
         } else {
-            n = monic(b / a, c / a, d / a, r);
+            n = monic(b / a, c / a, d / a, r, &keep);
+            x = keep >= 0 ? r[keep] : 0;
+        }
+        if (keep >= 0) {
+            n = deflate(a, b, c, d, x, r);
         }
     }
     for (i = 0; i < n; i++) {

@@ -4,8 +4,8 @@
  * the row-major LAPACKE wrappers allocate transposed copies; the matrix is symmetric,
  * so column-major reads it as it is, and the eigenvectors come out as our rows.
  * The work arrays are fixed by n = 9 (lwork = 26 n, liwork = 10 n, LAPACK's minimum)
- * and live on the stack (about 3 KB), so nothing allocates; this backend is not for
- * the targets whose stack is counted in FOOTPRINT.md.
+ * and carved from the caller's workspace (FLOWCAL_EIGEN_WORKSPACE bytes, counted in
+ * FLOWCAL_WORKSPACE_SIZE), so nothing allocates and the stack holds no arrays.
  */
 #include "flowcal_internal.h"
 
@@ -16,24 +16,51 @@
 #define LWORK (26 * N)
 #define LIWORK (10 * N)
 
+/* dsyevr in both real types: ssyevr's eigenvectors are accurate to eps ||A|| in
+ * absolute terms, which for the smallest eigenpair of a normal matrix is no accuracy
+ * at all (float build, noise-free flow: 91% focal error with J1, 0.6% with IRLS).
+ * Jacobi keeps it relative; a cheap refinement after ssyevr does not bring it back
+ * (NOTES-DEV.md, decision 15); on a hosted machine double is the cheaper remedy. */
+typedef double lreal;
+#define SYEVR_WORK LAPACKE_dsyevr_work
+
+/* Integers first (iwork, isuppz: 108 of them, a multiple of 8 bytes), then the reals
+ * (a, w, z, work: 405), from a start aligned for both. */
+#define N_INT (LIWORK + 2 * N)
+#define N_REAL (N * N + N + N * N + LWORK)
+#define ALIGN (sizeof(lreal) > sizeof(lapack_int) ? sizeof(lreal) : sizeof(lapack_int))
+
+/* What flowcal_config.h promises must hold this layout (C99 has no static_assert). */
+typedef char flowcal_eigen_workspace_fits
+    [(ALIGN - 1u + N_INT * sizeof(lapack_int) + N_REAL * sizeof(lreal) <=
+      FLOWCAL_EIGEN_WORKSPACE && (N_INT * sizeof(lapack_int)) % sizeof(lreal) == 0 &&
+      ALIGN <= 8u) ? 1 : -1];
+
 flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
-                              flowcal_real evec[81])
+                              flowcal_real evec[81], void *work)
 {
-    /* dsyevr in both real types: ssyevr's eigenvectors are accurate to eps ||A|| in
-     * absolute terms, which for the smallest eigenpair of a normal matrix is no accuracy
-     * at all (measured: 90% focal error on noise-free flow in the float build). Jacobi
-     * keeps it relative; on a hosted machine, double is the cheaper remedy. */
-    double a[N * N], w[N], z[N * N], work[LWORK], abstol = 0;
-    lapack_int iwork[LIWORK], isuppz[2 * N], m = 0, info;
+    unsigned char *base;
+    lapack_int *iwork, *isuppz, m = 0, info;
+    lreal *a, *w, *z, *rwork, abstol = 0;
     int i;
+    if (work == NULL) {
+        return FLOWCAL_ERR_BAD_ARG;
+    }
+    base = (unsigned char *)work + (ALIGN - (uintptr_t)work % ALIGN) % ALIGN;
+    iwork = (lapack_int *)(void *)base;
+    isuppz = iwork + LIWORK;
+    a = (lreal *)(void *)(isuppz + 2 * N);
+    w = a + N * N;
+    z = w + N;
+    rwork = z + N * N;
     for (i = 0; i < N * N; i++) {
         if (!FLOWCAL_ISFINITE(A[i])) {
             return FLOWCAL_ERR_NONFINITE;
         }
-        a[i] = (double)A[i]; /* dsyevr overwrites its input */
+        a[i] = (lreal)A[i]; /* ?syevr overwrites its input */
     }
-    info = LAPACKE_dsyevr_work(LAPACK_COL_MAJOR, 'V', 'A', 'U', N, a, N, 0, 0, 0, 0, abstol,
-                               &m, w, z, N, isuppz, work, LWORK, iwork, LIWORK);
+    info = SYEVR_WORK(LAPACK_COL_MAJOR, 'V', 'A', 'U', N, a, N, 0, 0, 0, 0, abstol, &m, w,
+                      z, N, isuppz, rwork, LWORK, iwork, LIWORK);
     if (info != 0 || m != N) {
         return FLOWCAL_ERR_NO_CONVERGENCE;
     }

@@ -111,9 +111,12 @@ size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *
 flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
                                flowcal_real evec[81], uint32_t *sweeps);
 
-/* The eigen-solver the pipeline uses (Jacobi, or LAPACKE when configured). */
+/* The eigen-solver the pipeline uses (Jacobi, or LAPACKE when configured), as
+ * flowcal_jacobi9(). work: FLOWCAL_EIGEN_WORKSPACE bytes (flowcal_config.h), any
+ * alignment, its contents unspecified on return; may be NULL when that is 0. Every
+ * caller below that takes an eig_work passes it on to here. */
 flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
-                              flowcal_real evec[81]);
+                              flowcal_real evec[81], void *work);
 
 /* ---- constraint.c: the cubic constraint w^T C w = 0 (eq. 13, §7.3) ---- */
 
@@ -162,11 +165,11 @@ typedef struct flowcal_lmeds_out {
 } flowcal_lmeds_out;
 
 /* LMedS over seven-point samples, then marks mask[i] = 1 for the inliers (distance
- * <= opt->inlier_k sigma). scratch: n reals. */
+ * <= opt->inlier_k sigma). scratch: n reals; eig_work as flowcal_eigen9()'s work. */
 flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                              const flowcal_options *opt, flowcal_weighting wt,
                              flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
-                             flowcal_lmeds_out *out);
+                             flowcal_lmeds_out *out, void *eig_work);
 
 /* ---- irls.c: J1 and iteratively reweighted least squares (§7.2, §7.5) ---- */
 
@@ -176,14 +179,15 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
 flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *use,
                            const flowcal_norm *T, const flowcal_options *opt,
                            flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
-                           uint32_t *iterations);
+                           uint32_t *iterations, void *eig_work);
 
 /* One IRLS step: the pair that minimises the distances weighted by `weights` (J1 when
  * weights is NULL), eq. (13) enforced. */
 flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_t *use,
                                 const flowcal_norm *T, const flowcal_options *opt,
                                 flowcal_weighting wt, flowcal_real kappa2,
-                                const flowcal_cw *weights, flowcal_cw *cw);
+                                const flowcal_cw *weights, flowcal_cw *cw,
+                                void *eig_work);
 
 /* Robust refit from an initial cw (the refit on the LMedS inliers): IRLS over all n
  * samples whose weights are the Sampson weights times Tukey's biweight with c = 5.5
@@ -193,7 +197,8 @@ flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_
 flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
                                   const flowcal_norm *T, const flowcal_options *opt,
                                   flowcal_weighting wt, flowcal_real kappa2,
-                                  flowcal_real sigma, flowcal_cw *cw, uint32_t *iterations);
+                                  flowcal_real sigma, flowcal_cw *cw,
+                                  uint32_t *iterations, void *eig_work);
 
 /* ---- calibrate.c: closed-form self-calibration (§5) ---- */
 

@@ -64,7 +64,7 @@ static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
 static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *use,
                            const flowcal_norm *T, const flowcal_cw *weights,
                            flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
-                           flowcal_real tol, flowcal_cw *out)
+                           flowcal_real tol, flowcal_cw *out, void *eig_work)
 {
     flowcal_real M[81], eval[9], evec[81];
     flowcal_status st;
@@ -72,7 +72,7 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
-    st = flowcal_eigen9(M, eval, evec);
+    st = flowcal_eigen9(M, eval, evec, eig_work);
     if (st != FLOWCAL_OK) {
         return st;
     }
@@ -98,27 +98,28 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
 flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_t *use,
                                 const flowcal_norm *T, const flowcal_options *opt,
                                 flowcal_weighting wt, flowcal_real kappa2,
-                                const flowcal_cw *weights, flowcal_cw *cw)
+                                const flowcal_cw *weights, flowcal_cw *cw, void *eig_work)
 {
-    return step(flow, n, use, T, weights, wt, kappa2, 0, opt->degeneracy_tol, cw);
+    return step(flow, n, use, T, weights, wt, kappa2, 0, opt->degeneracy_tol, cw,
+                eig_work);
 }
 
 flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *use,
                            const flowcal_norm *T, const flowcal_options *opt,
                            flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
-                           uint32_t *iterations)
+                           uint32_t *iterations, void *eig_work)
 {
     flowcal_real tol = opt->degeneracy_tol;
     flowcal_status st;
     uint32_t it = 0;
 
-    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, cw);
+    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, cw, eig_work);
     if (st == FLOWCAL_OK && opt->estimator != FLOWCAL_EST_J1) {
         for (it = 1; it <= opt->max_iterations; it++) {
             flowcal_real e0[9], e1[9], dot = 0;
             flowcal_cw next;
             int i;
-            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, &next);
+            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, &next, eig_work);
             if (st != FLOWCAL_OK) {
                 break;
             }
@@ -159,7 +160,8 @@ static flowcal_real change(const flowcal_cw *a, const flowcal_cw *b)
 flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
                                   const flowcal_norm *T, const flowcal_options *opt,
                                   flowcal_weighting wt, flowcal_real kappa2,
-                                  flowcal_real sigma, flowcal_cw *cw, uint32_t *iterations)
+                                  flowcal_real sigma, flowcal_cw *cw,
+                                  uint32_t *iterations, void *eig_work)
 {
     /* 5.5 sigma: Tukey's biweight at 97.3% efficiency at the normal (4.685, the usual
      * 95%, costs 2.5% RMS focal error without outliers: the gross outliers are gone
@@ -170,7 +172,8 @@ flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
     flowcal_status st = FLOWCAL_OK;
     for (it = 1; it <= opt->max_iterations; it++) {
         flowcal_cw next;
-        st = step(flow, n, NULL, T, cw, wt, kappa2, c2, opt->degeneracy_tol, &next);
+        st = step(flow, n, NULL, T, cw, wt, kappa2, c2, opt->degeneracy_tol, &next,
+                  eig_work);
         if (st != FLOWCAL_OK) {
             break;
         }

@@ -125,8 +125,9 @@ flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
 
 #if !FLOWCAL_USE_LAPACKE
 flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
-                              flowcal_real evec[81])
+                              flowcal_real evec[81], void *work)
 {
+    (void)work; /* Jacobi's arrays are on its stack: FLOWCAL_EIGEN_WORKSPACE is 0 */
     return flowcal_jacobi9(A, eval, evec, NULL);
 }
 #endif

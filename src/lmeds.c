@@ -215,7 +215,7 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                       const flowcal_options *opt, flowcal_weighting wt,
                       flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
                       uint32_t *state, size_t half, flowcal_cw *best,
-                      flowcal_real *best_med, int *raw)
+                      flowcal_real *best_med, int *raw, void *eig_work)
 {
     const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
     int round, r;
@@ -249,8 +249,8 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                                                    (r == 0 || below(state, nb) < LO_SIZE)));
                 mask[i] = (uint8_t)((mask[i] & 6u) | in);
             }
-            if (flowcal_fit_step(flow, n, mask, T, opt, wt, kappa2, best, &cand) !=
-                FLOWCAL_OK) {
+            if (flowcal_fit_step(flow, n, mask, T, opt, wt, kappa2, best, &cand,
+                                 eig_work) != FLOWCAL_OK) {
                 continue;
             }
             distances(flow, n, T, &cand, wt, kappa2, scratch);
@@ -274,7 +274,7 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
 flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                              const flowcal_options *opt, flowcal_weighting wt,
                              flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
-                             flowcal_lmeds_out *out)
+                             flowcal_lmeds_out *out, void *eig_work)
 {
     /* Rounding floor for sigma in normalised units (data are O(1) there): exact data
      * would otherwise put the threshold at zero and call every point an outlier. */
@@ -313,7 +313,7 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
                 raw = 1;
                 if (opt->reclassify) {
                     local_opt(flow, n, T, opt, wt, kappa2, scratch, mask, &state, half,
-                              &out->cw, &best, &raw);
+                              &out->cw, &best, &raw, eig_work);
                     distances(flow, n, T, &out->cw, wt, kappa2, scratch);
                 }
                 if (opt->adaptive) {

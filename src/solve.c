@@ -60,7 +60,8 @@ void flowcal_options_init(flowcal_options *opt)
 
 size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
 {
-    (void)opt; /* every option needs the same: n distances and an n-byte mask */
+    (void)opt; /* every option needs the same: n distances, an n-byte mask and the
+                * eigen-solver's arrays (in FLOWCAL_WORKSPACE_FIXED) */
     if (n > (SIZE_MAX - FLOWCAL_WORKSPACE_FIXED) / (sizeof(flowcal_real) + 1u)) {
         return 0;
     }
@@ -109,7 +110,8 @@ static flowcal_status reclassify(const flowcal_flow *flow, size_t n,
                                  const flowcal_norm *T, const flowcal_options *opt,
                                  flowcal_weighting wt, flowcal_real kappa2,
                                  flowcal_real *d, uint8_t *mask, flowcal_cw *cw,
-                                 flowcal_real *sigma, uint32_t *iterations)
+                                 flowcal_real *sigma, uint32_t *iterations,
+                                 void *eig_work)
 {
     const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
     int round;
@@ -149,7 +151,7 @@ static flowcal_status reclassify(const flowcal_flow *flow, size_t n,
         if (changed == 0) {
             break;
         }
-        st = flowcal_fit(flow, n, mask, T, opt, wt, kappa2, &next, iterations);
+        st = flowcal_fit(flow, n, mask, T, opt, wt, kappa2, &next, iterations, eig_work);
         if (st != FLOWCAL_OK) {
             return st;
         }
@@ -169,13 +171,14 @@ static flowcal_status reclassify(const flowcal_flow *flow, size_t n,
 static void tukey_refine(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                          const flowcal_options *opt, flowcal_weighting wt,
                          flowcal_real kappa2, flowcal_real sigma, uint8_t *mask,
-                         flowcal_cw *cw, uint32_t *iterations)
+                         flowcal_cw *cw, uint32_t *iterations, void *eig_work)
 {
     flowcal_cw next = *cw;
     flowcal_real thr2 = opt->inlier_k * opt->inlier_k * sigma * sigma;
     uint32_t it = 0;
     size_t i, kept = 0;
-    if (flowcal_fit_robust(flow, n, T, opt, wt, kappa2, sigma, &next, &it) != FLOWCAL_OK) {
+    if (flowcal_fit_robust(flow, n, T, opt, wt, kappa2, sigma, &next, &it, eig_work) !=
+        FLOWCAL_OK) {
         return;
     }
     for (i = 0; i < n; i++) {
@@ -332,6 +335,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     flowcal_real sd[6] = {0, 0, 0, 0, 0, 0};
     int mask_set = 0, refined = 0, have_alt = 0;
     uint32_t samples = 0, iterations = 0, refine_it = 0;
+    void *eig_work;
 
     if (result == NULL) {
         return FLOWCAL_ERR_BAD_ARG;
@@ -379,13 +383,16 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         return st;
     }
 
-    /* Carve the workspace: n aligned reals, then the n-byte mask. The size already
-     * holds the padding (FLOWCAL_WORKSPACE_FIXED >= alignment). */
+    /* Carve the workspace: n aligned reals, then the n-byte mask, then the
+     * eigen-solver's FLOWCAL_EIGEN_WORKSPACE bytes (none for Jacobi; it aligns them
+     * itself). The size already holds the padding (FLOWCAL_WORKSPACE_FIXED >= 256 >=
+     * alignment). */
     base = (uintptr_t)work;
     pad = (size_t)((sizeof(flowcal_real) - base % sizeof(flowcal_real)) %
                    sizeof(flowcal_real));
     scratch = (flowcal_real *)(void *)((unsigned char *)work + pad);
     mask = (uint8_t *)(void *)(scratch + n);
+    eig_work = mask + n;
 
     st = flowcal_normalize_fit(flow, n, NULL, scratch, &T);
     /* In normalised units the velocity noise scales by tau relative to the position
@@ -398,7 +405,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK) {
         if (opt.robust) {
             flowcal_lmeds_out lm;
-            st = flowcal_lmeds(flow, n, &T, &opt, wt, kappa2, scratch, mask, &lm);
+            st = flowcal_lmeds(flow, n, &T, &opt, wt, kappa2, scratch, mask, &lm, eig_work);
             samples = lm.samples;
             sigma = lm.sigma;
             cw = lm.cw;
@@ -428,14 +435,15 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                                           : opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
     }
     if (st == FLOWCAL_OK) {
-        st = flowcal_fit(flow, n, mask, &T, &opt, wt, kappa2, &cw, &iterations);
+        st = flowcal_fit(flow, n, mask, &T, &opt, wt, kappa2, &cw, &iterations, eig_work);
     }
     if (st == FLOWCAL_OK && opt.robust && opt.reclassify) {
         st = reclassify(flow, n, &T, &opt, wt, kappa2, scratch, mask, &cw, &sigma,
-                        &iterations);
+                        &iterations, eig_work);
     }
     if (st == FLOWCAL_OK && opt.robust && opt.reclassify) {
-        tukey_refine(flow, n, &T, &opt, wt, kappa2, sigma, mask, &cw, &iterations);
+        tukey_refine(flow, n, &T, &opt, wt, kappa2, sigma, mask, &cw, &iterations,
+                     eig_work);
     }
     if (st == FLOWCAL_OK) {
         /* Calibrate with the principal point at the origin but keep the normalised
@@ -450,7 +458,8 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
              * one when the robust fit has no closed form (f^2 < 0 and the like) */
             flowcal_cw all;
             uint32_t it = 0;
-            if (flowcal_fit(flow, n, NULL, &T, &opt, wt, kappa2, &all, &it) == FLOWCAL_OK) {
+            if (flowcal_fit(flow, n, NULL, &T, &opt, wt, kappa2, &all, &it, eig_work) ==
+                FLOWCAL_OK) {
                 flowcal_cw_transform(&all, Hc, FLOWCAL_R(1), &cal);
                 have_alt = seed_key(&cal, &opt, &T, flow, n, NULL, &alt) == FLOWCAL_OK;
             }

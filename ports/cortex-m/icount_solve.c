@@ -175,7 +175,7 @@ int main(void)
         goto stage_failed;
     }
     kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
-    MEASURE(b, st = flowcal_lmeds(g_flow, n, &T, &opt, wt, kappa2, g_scratch, g_mask, &lm));
+    MEASURE(b, st = flowcal_lmeds(g_flow, n, &T, &opt, wt, kappa2, g_scratch, g_mask, &lm, NULL));
     if (st != FLOWCAL_OK) {
         goto stage_failed;
     }
@@ -185,7 +185,7 @@ int main(void)
     }
     kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
     cw = lm.cw;
-    MEASURE(e, st = flowcal_fit(g_flow, n, g_mask, &T, &opt, wt, kappa2, &cw, &iterations));
+    MEASURE(e, st = flowcal_fit(g_flow, n, g_mask, &T, &opt, wt, kappa2, &cw, &iterations, NULL));
     if (st != FLOWCAL_OK) {
         goto stage_failed;
     }
@@ -251,7 +251,7 @@ int main(void)
         MEASURE(i_sel, (void)flowcal_select(g_scratch, n, n / 2u + 3u));
         MEASURE(i_nm, (void)flowcal_normal_matrix(g_flow, n, g_mask, &T, &cw, wt, kappa2,
                                                   FLOWCAL_R(0), M));
-        MEASURE(i_eig, st = flowcal_eigen9(M, eval, evec));
+        MEASURE(i_eig, st = flowcal_eigen9(M, eval, evec, NULL));
         /* an LO-RANSAC subset fit as lmeds.c's local_opt() does it: 14 of the
          * inliers, J1 + 2 IRLS steps */
         for (i = 0; i < n; i++) {
@@ -260,7 +260,7 @@ int main(void)
         }
         lo.max_iterations = 2u;
         MEASURE(i_lo, st = flowcal_fit(g_flow, n, g_inl, &T, &lo, wt, kappa2, &lo_cw,
-                                       &i_lo_it));
+                                       &i_lo_it, NULL));
         printf("\nPrimitives, same scene (n = %d):\n\n", ICOUNT_N);
         printf("| %-44s | %10s | %s |\n", "call", "insns", "note");
         printf("|----------------------------------------------|-----------:|------|\n");

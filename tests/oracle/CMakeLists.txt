@@ -36,23 +36,14 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 # Kernels that fail the oracle because of a reported, not yet fixed bug, with the number
-# of their cases allowed above tolerance (measured, plus about 20%): they still print
-# FAIL with their numbers, but do not fail the test unless more cases fail than that,
-# so a regression on top of the bug still shows. Set the list empty to make every
-# kernel count (-DFLOWCAL_ORACLE_KNOWN_FAILURES=); the oracle says when a listed kernel
-# passes, so that it can come off the list.
-#   cubic_roots, cubic_root_count: flowcal_cubic_roots (cubic.c) merges distinct close
-#     real roots into a double one when another root is much larger (the monic
-#     branch's double-root tolerance scales with the largest root). The spread-roots
-#     branch's faults (two far roots, b = 0) were fixed after the oracle found them.
-#   seven_point_cubic (float only): the same roots, in §7.1.
-if(FLOWCAL_REAL STREQUAL "float")
-  set(_oracle_known "cubic_roots:30;cubic_root_count:42;seven_point_cubic:2")
-else()
-  set(_oracle_known "cubic_roots:52;cubic_root_count:6")
-endif()
+# of their cases allowed above tolerance (measured, plus about 20%), as KERNEL:MAX_CASES:
+# they still print FAIL with their numbers, but do not fail the test unless more cases
+# fail than that, so a regression on top of the bug still shows; the oracle says when a
+# listed kernel passes, so that it can come off the list. Empty now: the cubic's merged
+# close roots (cubic_roots, cubic_root_count, seven_point_cubic in float) were fixed by
+# deflation in cubic.c. Pass -DFLOWCAL_ORACLE_KNOWN_FAILURES="k:n;..." to list one.
 if(NOT DEFINED FLOWCAL_ORACLE_KNOWN_FAILURES)
-  set(FLOWCAL_ORACLE_KNOWN_FAILURES "${_oracle_known}")
+  set(FLOWCAL_ORACLE_KNOWN_FAILURES "")
 endif()
 set(_oracle_args "")
 foreach(_k IN LISTS FLOWCAL_ORACLE_KNOWN_FAILURES)

@@ -761,7 +761,13 @@ void k_jacobi(Kernel &kval, Kernel &kvec)
  * substitution x = sigma y, sigma^3 = |d/a|), polished by complex Newton in long
  * double on the coefficients flowcal got. Cases whose roots lie closer than
  * 8 sqrt(eps) relative are skipped: there a double root may rightly come out as a
- * complex pair or as two real roots. A simple root moves by eps S(r) / |p'(r)| under a
+ * complex pair or as two real roots. Nor is that threshold enough when the third
+ * root is near too: for a pair m +- h (h real or imaginary) and a third root z, p on
+ * the real line near m is of size |a| |z - m| |h|^2, while a backward error of 16 eps
+ * (the tolerance below) moves it by up to 16 eps S(|m|); where the first is smaller,
+ * coefficients within that backward error have either count, and the case is
+ * skipped too (seen: a pair 2e-7 apart 3% from the third root in double, three roots
+ * within 1.3% in float, decided by perturbations of 0.01 to 0.1 eps). A simple root moves by eps S(r) / |p'(r)| under a
  * relative perturbation eps of the coefficients, S(r) = |a||r|^3 + |b|r^2 + |c||r| + |d|;
  * the error is reported as |dr| |p'(r)| / S(r), a backward error. Tolerance 16 eps.
  * cubic_root_count: 1 for a case with a missing or extra real root, else 0 (tol 0);
@@ -891,6 +897,15 @@ void k_cubic(Kernel &k, Kernel &kcount)
                 ld big = std::max(std::abs(z[i]), std::abs(z[j]));
                 if (std::abs(z[i] - z[j]) < 8 * (ld)SQRT_EPS * big) {
                     close = true;
+                }
+                if (deg == 3) { /* the pair's count against a 16 eps backward error */
+                    std::complex<ld> mid = (z[i] + z[j]) / (ld)2, other = z[3 - i - j];
+                    ld h = std::abs(z[i] - z[j]) / 2, am = std::abs(mid);
+                    ld S = ((std::fabs(coef[0]) * am + std::fabs(coef[1])) * am +
+                            std::fabs(coef[2])) * am + std::fabs(coef[3]);
+                    if (std::fabs(coef[0]) * std::abs(other - mid) * h * h < 16 * (ld)EPS * S) {
+                        close = true;
+                    }
                 }
             }
         }
@@ -1300,6 +1315,9 @@ void k_irls(Kernel &kj1, Kernel &ks1, Kernel &kcv)
     const size_t sizes[] = {8, 9, 20, 50, 100, 300};
     std::vector<flowcal_flow> fl;
     std::vector<flowcal_real> scratch;
+    /* the eigen-solver's workspace (LAPACKE backend), one byte off alignment on purpose */
+    std::vector<unsigned char> eig_buf(FLOWCAL_EIGEN_WORKSPACE + 1u);
+    void *eig_work = eig_buf.data() + 1;
     const double dtol = (double)flowcal_default_tol();
     long maxit_skipped = 0;
     for (int ci = 0; ci < 1600; ci++) {
@@ -1367,7 +1385,7 @@ void k_irls(Kernel &kj1, Kernel &ks1, Kernel &kcv)
         /* J1 */
         opt.estimator = FLOWCAL_EST_J1;
         flowcal_status st = flowcal_fit(fl.data(), n, nullptr, &T, &opt, FLOWCAL_W_SAMPSON,
-                                        kappa2, &cw, &iters);
+                                        kappa2, &cw, &iters, eig_work);
         if (st != FLOWCAL_OK || !ok) {
             if (near_degenerate) {
                 kj1.skipped++;
@@ -1388,7 +1406,8 @@ void k_irls(Kernel &kj1, Kernel &ks1, Kernel &kcv)
         /* one IRLS step */
         opt.estimator = FLOWCAL_EST_IRLS;
         opt.max_iterations = 1;
-        st = flowcal_fit(fl.data(), n, nullptr, &T, &opt, FLOWCAL_W_SAMPSON, kappa2, &cw, &iters);
+        st = flowcal_fit(fl.data(), n, nullptr, &T, &opt, FLOWCAL_W_SAMPSON, kappa2, &cw, &iters,
+                         eig_work);
         if (st != FLOWCAL_OK || es.size() < 2) {
             if (near_degenerate) {
                 ks1.skipped++;
@@ -1414,7 +1433,8 @@ void k_irls(Kernel &kj1, Kernel &ks1, Kernel &kcv)
         }
         flowcal_options_init(&opt);
         opt.max_iterations = 200;
-        st = flowcal_fit(fl.data(), n, nullptr, &T, &opt, FLOWCAL_W_SAMPSON, kappa2, &cw, &iters);
+        st = flowcal_fit(fl.data(), n, nullptr, &T, &opt, FLOWCAL_W_SAMPSON, kappa2, &cw, &iters,
+                         eig_work);
         if (st != FLOWCAL_OK) {
             if (near_degenerate) {
                 kcv.skipped++;
