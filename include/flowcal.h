@@ -207,7 +207,9 @@ typedef struct flowcal_result {
     flowcal_real fdot_sigma;   /* pixels per unit time */
     flowcal_real omega_sigma[3]; /* radians per unit time, per component */
     flowcal_real v_dir_sigma;  /* angle of v_dir, radians */
-    uint32_t refine_iterations;/* Levenberg-Marquardt steps taken */
+    uint32_t refine_iterations;/* Levenberg-Marquardt steps of the refinement that
+                                  gave calib (== max_iterations: the cap stopped it,
+                                  not the tolerance) */
 } flowcal_result;
 
 /* ---- Workspace -------------------------------------------------------------------- */
