@@ -489,12 +489,13 @@ flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const
     flowcal_real f = FLOWCAL_R(0.25), best = FLOWCAL_REAL_MAX;
     flowcal_status st = FLOWCAL_ERR_NO_REAL_FOCAL;
     int g;
-    for (g = 0; g < 25; g++, f *= step) {
+    for (g = 0; g < 25; g++) {
         flowcal_key k;
         flowcal_cw p;
-        flowcal_real cost = 0;
+        flowcal_real cost = 0, fg = f;
         size_t i;
-        if (flowcal_known_focal_seed(cw, f, tol, &k) != FLOWCAL_OK) {
+        f *= step;
+        if (flowcal_known_focal_seed(cw, fg, tol, &k) != FLOWCAL_OK) {
             return FLOWCAL_ERR_NO_TRANSLATION; /* W = 0: the same for every f */
         }
         flowcal_key_to_cw(&k, &p);
