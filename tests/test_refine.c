@@ -379,7 +379,13 @@ static void test_fusion_restart_and_input(void **state)
     assert_int_equal(flowcal_fusion_add(&fu, 600, FLOWCAL_REAL_MAX),
                      FLOWCAL_ERR_DEGENERATE_DATA);
     assert_int_equal(flowcal_fusion_add(NULL, 600, 1), FLOWCAL_ERR_BAD_ARG);
-    assert_memory_equal(&fu, &copy, sizeof fu);
+    /* field by field: the struct has padding, which nothing defines */
+    assert_true(fu.f == copy.f && fu.f_sigma == copy.f_sigma && fu.drift == copy.drift &&
+                fu.gate == copy.gate && fu.restart == copy.restart &&
+                fu.frames == copy.frames && fu.rejected == copy.rejected &&
+                fu.challenger_f == copy.challenger_f &&
+                fu.challenger_var == copy.challenger_var &&
+                fu.challenger_frames == copy.challenger_frames);
     /* drift lets a slowly changing f through: 1% per frame for 30 frames */
     {
         int k;
