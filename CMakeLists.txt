@@ -88,8 +88,59 @@ if(FLOWCAL_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()
 
-include(CTest)
-if(BUILD_TESTING AND PROJECT_IS_TOP_LEVEL)
+# ---- tests: CMocka, optional unless asked for --------------------------------------
+# FLOWCAL_BUILD_TESTS=ON/OFF decides (also as a subproject). Else, top level only:
+# BUILD_TESTING=ON/OFF from the command line decides; unset, the tests are built when
+# CMocka is found and skipped with one message when not, so the library and the
+# command-line program need only a C compiler and CMake. A subproject
+# (add_subdirectory, FetchContent) builds no tests unless FLOWCAL_BUILD_TESTS=ON: the
+# parent's BUILD_TESTING is about the parent's tests. Asked for and no CMocka: an error.
+if(DEFINED FLOWCAL_BUILD_TESTS)
+  set(_flowcal_tests_var FLOWCAL_BUILD_TESTS)
+  set(_flowcal_tests_why "FLOWCAL_BUILD_TESTS=${FLOWCAL_BUILD_TESTS}")
+  set(_flowcal_tests ${FLOWCAL_BUILD_TESTS})
+elseif(PROJECT_IS_TOP_LEVEL AND DEFINED BUILD_TESTING)
+  set(_flowcal_tests_var BUILD_TESTING)
+  set(_flowcal_tests_why "BUILD_TESTING=${BUILD_TESTING}")
+  set(_flowcal_tests ${BUILD_TESTING})
+elseif(PROJECT_IS_TOP_LEVEL)
+  set(_flowcal_tests_why "")
+  set(_flowcal_tests AUTO)
+else()
+  set(_flowcal_tests OFF)
+endif()
+if(_flowcal_tests)
+  # The installed package's config first (Debian's libcmocka-dev has one), then the bare
+  # header and library; -DCMAKE_DISABLE_FIND_PACKAGE_cmocka=ON hides both.
+  find_package(cmocka CONFIG QUIET)
+  if(TARGET cmocka::cmocka)
+    set(FLOWCAL_CMOCKA cmocka::cmocka)
+  elseif(cmocka_FOUND AND CMOCKA_INCLUDE_DIR AND CMOCKA_LIBRARY)
+    set(FLOWCAL_CMOCKA_INCLUDE ${CMOCKA_INCLUDE_DIR})
+    set(FLOWCAL_CMOCKA ${CMOCKA_LIBRARY})
+  elseif(NOT CMAKE_DISABLE_FIND_PACKAGE_cmocka)
+    find_path(FLOWCAL_CMOCKA_INCLUDE_DIR cmocka.h)
+    find_library(FLOWCAL_CMOCKA_LIBRARY cmocka)
+    if(FLOWCAL_CMOCKA_INCLUDE_DIR AND FLOWCAL_CMOCKA_LIBRARY)
+      set(FLOWCAL_CMOCKA_INCLUDE ${FLOWCAL_CMOCKA_INCLUDE_DIR})
+      set(FLOWCAL_CMOCKA ${FLOWCAL_CMOCKA_LIBRARY})
+    endif()
+  endif()
+  if(NOT FLOWCAL_CMOCKA)
+    if(_flowcal_tests STREQUAL "AUTO")
+      message(STATUS "flowcal: tests skipped, CMocka not found "
+                     "(apt-get install libcmocka-dev, then configure again to build them)")
+      set(_flowcal_tests OFF)
+    else()
+      message(FATAL_ERROR "flowcal: tests asked for (${_flowcal_tests_why}) but CMocka "
+                          "not found: apt-get install libcmocka-dev, or configure with "
+                          "-D${_flowcal_tests_var}=OFF")
+    endif()
+  endif()
+endif()
+if(_flowcal_tests)
+  include(CTest)
+  enable_testing() # also when BUILD_TESTING=OFF was overridden by FLOWCAL_BUILD_TESTS=ON
   add_subdirectory(tests)
 endif()
 

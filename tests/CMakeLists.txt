@@ -1,18 +1,18 @@
-find_path(CMOCKA_INCLUDE_DIR cmocka.h)
-find_library(CMOCKA_LIBRARY cmocka)
-if(NOT CMOCKA_INCLUDE_DIR OR NOT CMOCKA_LIBRARY)
-  message(FATAL_ERROR "CMocka not found: apt-get install libcmocka-dev (or -DBUILD_TESTING=OFF)")
+# Added by the top-level CMakeLists.txt only when CMocka was found there: FLOWCAL_CMOCKA
+# (a target or a library) and FLOWCAL_CMOCKA_INCLUDE (empty with a target).
+if(NOT FLOWCAL_CMOCKA)
+  message(FATAL_ERROR "tests/: configure the top-level project (it finds CMocka)")
 endif()
 
 add_library(flowcal_testlib STATIC scene.c truth.c crb.c)
 target_link_libraries(flowcal_testlib PUBLIC flowcal::flowcal)
 target_include_directories(flowcal_testlib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-  ${CMOCKA_INCLUDE_DIR} ${PROJECT_SOURCE_DIR}/src)
+  ${FLOWCAL_CMOCKA_INCLUDE} ${PROJECT_SOURCE_DIR}/src)
 set_target_properties(flowcal_testlib PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
 
 function(flowcal_test name)
   add_executable(${name} ${name}.c)
-  target_link_libraries(${name} PRIVATE flowcal_testlib ${CMOCKA_LIBRARY})
+  target_link_libraries(${name} PRIVATE flowcal_testlib ${FLOWCAL_CMOCKA})
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   # Tests may use double freely; they still get the strict warnings otherwise.
   target_compile_options(${name} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Werror)
@@ -32,9 +32,18 @@ flowcal_test(test_coverage_api)
 flowcal_test(test_coverage_stages)
 
 # The Eigen oracle (tests/oracle/, C++17, header-only Eigen): built when Eigen is found.
+# It needs a C++ compiler as well: without one it is skipped with a message, as it is
+# without Eigen (tests/oracle/CMakeLists.txt).
 option(FLOWCAL_ORACLE "Build the Eigen oracle harness" ON)
 if(FLOWCAL_ORACLE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/oracle/CMakeLists.txt)
-  add_subdirectory(oracle)
+  include(CheckLanguage)
+  check_language(CXX)
+  if(CMAKE_CXX_COMPILER)
+    add_subdirectory(oracle)
+  else()
+    message(STATUS "flowcal oracle: no C++ compiler (apt-get install g++); "
+                   "the oracle test is skipped")
+  endif()
 endif()
 
 # nm: no allocator, no .data/.bss, only flowcal_ exports.
