@@ -41,7 +41,49 @@
 #define FLOWCAL_REAL_MAX DBL_MAX
 #endif
 
-/* isfinite() is type-generic in C99. */
-#define FLOWCAL_ISFINITE(x) (isfinite(x))
+/* FLOWCAL_ISFINITE(x): 1 if x (a float or a double lvalue: a variable, an array element
+ * or a member) is neither NaN nor +-Inf, by its bit pattern: exponent field all ones
+ * <=> not finite (IEEE 754 binary32 / binary64). Not isfinite(): -ffinite-math-only
+ * (part of -ffast-math and -Ofast) lets gcc and clang fold isfinite(x) to 1 and
+ * x != x to 0, so a NaN input would run through the whole pipeline. Integer operations
+ * on the stored bits are outside what any floating-point flag lets a compiler assume,
+ * and no floating-point operation touches the value on the way, so the check holds
+ * whatever the flags (tools/fastmath.sh: gcc and clang at -O2 -ffast-math). memcpy is
+ * the C99 way to read the bits without UB; at -O1 and above it is one integer load or
+ * register move. Taken by address, so the value is never converted: a float is never
+ * widened to double (no soft double on an FPv4-SP core, even at -O0) and a double never
+ * narrowed. A port may predefine FLOWCAL_ISFINITE. */
+#ifndef FLOWCAL_ISFINITE
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#if FLT_RADIX != 2 || FLT_MANT_DIG != 24 || FLT_MAX_EXP != 128
+#error "flowcal: float is not IEEE 754 binary32; predefine FLOWCAL_ISFINITE for this target"
+#endif
+#if !((DBL_MANT_DIG == 53 && DBL_MAX_EXP == 1024) || (DBL_MANT_DIG == 24 && DBL_MAX_EXP == 128))
+#error "flowcal: double is neither IEEE 754 binary64 nor binary32; predefine FLOWCAL_ISFINITE"
+#endif
+#if defined(__FLOAT_WORD_ORDER__) && defined(__BYTE_ORDER__) && \
+    __FLOAT_WORD_ORDER__ != __BYTE_ORDER__
+#error "flowcal: double words are not in integer byte order (e.g. Arm FPA); predefine FLOWCAL_ISFINITE"
+#endif
+
+/* size is sizeof(float) (binary32; also a 32-bit double) or 8 (binary64) */
+static inline int flowcal_isfinite_bits(const void *p, size_t size)
+{
+    if (size == sizeof(uint32_t)) {
+        uint32_t u;
+        memcpy(&u, p, sizeof u);
+        return (u & UINT32_C(0x7F800000)) != UINT32_C(0x7F800000);
+    } else {
+        uint64_t u;
+        memcpy(&u, p, sizeof u);
+        return (u & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+    }
+}
+
+#define FLOWCAL_ISFINITE(x) (flowcal_isfinite_bits(&(x), sizeof(x)))
+#endif /* FLOWCAL_ISFINITE */
 
 #endif /* FLOWCAL_PORT_H */
