@@ -553,6 +553,9 @@ def score(item, est):
     ok = est.get("status") == "ok" and est.get("f") is not None
     e = {"status": est.get("status"), "ok": bool(ok)}
     if not ok:
+        for k in ("n_inliers", "model", "error", "stderr"):
+            if est.get(k) is not None:
+                e[k] = est[k]
         return e
     f = float(est["f"])
     e["f"] = f
@@ -592,6 +595,7 @@ def summarize(rows, method):
             "with_sigma": len(zs),
             "wrong_basin": sum(bool(s.get("wrong_basin")) for s in ans),
             "median_v_deg": med([s["v_deg"] for s in ans if s.get("v_deg") is not None]),
+            "median_ms": med([1000 * s["seconds"] for s in sc if s.get("seconds") is not None]),
             "statuses": statuses}
 
 
@@ -618,6 +622,7 @@ def evaluate(exe, groups, jobs=2):
                 row[m] = score(it, results[(g, i, m)])
                 row[m]["seconds"] = results[(g, i, m)]["seconds"]
             row["poselib"] = score(it, pl[i])
+            row["poselib"]["seconds"] = pl[i].get("seconds")   # when it was computed (cached)
             for k in ("median_flow_px_frame", "lateral", "rotation_deg", "rs_readout",
                       "check_flow_err_px", "check_flow_err_px_neg_v", "readout", "flow_px"):
                 if k in it:
@@ -667,21 +672,23 @@ def group_md(name, res, meta=None):
                       num(s.get("f_sigma"), ".1f"), num(s.get("z"), ".1f"),
                       num(s.get("v_deg"), ".0f"), "**WRONG**" if s.get("wrong_basin") else ""]
             else:
-                c += [f"**{s['status']}**", "—", "—", "—", "—", ""]
+                inl = s.get("n_inliers")
+                c += [f"**{s['status']}**" + (f" ({inl} inl.)" if inl else ""), "—", "—", "—",
+                      "—", ""]
         p = r["poselib"]
         c += [pct(p.get("f_err")) if p["ok"] else f"**{p['status']}**",
               num(p.get("v_deg"), ".0f") + (" WRONG" if p.get("wrong_basin") else "")]
         L.append("| " + " | ".join(c) + " |")
     L.append("")
     L.append("| method | answered | median \\|f err\\| (answers) | median (all, failure = 100%) "
-             "| within 1σ_f | within 3σ_f | wrong basin | median v ° | statuses |")
-    L.append("|---|---|---|---|---|---|---|---|---|")
+             "| within 1σ_f | within 3σ_f | wrong basin | median v ° | ms / solve | statuses |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|")
     for m in METHODS:
         s = res["summary"][m]
         L.append(f"| {m} | {s['answered']}/{s['total']} | {pct(s['median_f_err_answers'])} | "
                  f"{pct(s['median_f_err_all'])} | {pct(s['within_1sigma'], '.0f')} | "
                  f"{pct(s['within_3sigma'], '.0f')} | {s['wrong_basin']} | "
-                 f"{num(s['median_v_deg'], '.1f')} | "
+                 f"{num(s['median_v_deg'], '.1f')} | {num(s.get('median_ms'), '.0f')} | "
                  + ", ".join(f"{k} {v}" for k, v in sorted(s["statuses"].items())) + " |")
     L.append("")
     return "\n".join(L)
@@ -696,9 +703,11 @@ def summary_line(g, m, s):
 
 # ---- compare -------------------------------------------------------------------------
 
-SUMMARY_KEYS = (("answered", "answered", "d"), ("median_f_err_answers", "med|f err| ans", "%"),
-                ("median_f_err_all", "med|f err| all", "%"), ("within_1sigma", "1σ", "%"),
-                ("within_3sigma", "3σ", "%"), ("wrong_basin", "wrong basin", "d"))
+SUMMARY_KEYS = (("answered", "answered", "d"),
+                ("median_f_err_answers", "median \\|f err\\| (answers)", "%"),
+                ("median_f_err_all", "median (all)", "%"), ("within_1sigma", "within 1σ_f", "%"),
+                ("within_3sigma", "within 3σ_f", "%"), ("wrong_basin", "wrong basin", "d"),
+                ("median_ms", "median ms / solve", "ms"))
 
 
 def compare_md(old, new):
@@ -720,6 +729,10 @@ def compare_md(old, new):
             cells = []
             for k, _, kind in SUMMARY_KEYS:
                 a, b = so.get(k), sn.get(k)
+                if kind == "ms":
+                    txt = f"{num(a, '.0f')} → {num(b, '.0f')}"
+                    cells.append(txt)
+                    continue
                 if kind == "d":
                     txt = f"{a} → {b}" if a != b else f"{b}"
                 else:
@@ -781,6 +794,9 @@ def main(argv=None):
                     help="comma list of %s (default all)" % ", ".join(ALL_GROUPS))
     ap.add_argument("--synthetic-count", type=int, default=24,
                     help="synthetic scenes (seeds 1..N; default %(default)s)")
+    ap.add_argument("--synthetic", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a model_error.py parameter (repeatable; VALUE is a "
+                         "number or LO,HI), e.g. --synthetic readout=0 --synthetic corr_px=0")
     ap.add_argument("--jobs", "-j", type=int, default=2, help="parallel solves (default 2)")
     ap.add_argument("--json", metavar="OUT.json", help="write every number here")
     ap.add_argument("--compare", metavar="OLD.json", help="print the change from OLD.json")
@@ -817,8 +833,18 @@ def main(argv=None):
             groups["oxford"], metas["oxford"] = oxford_items(a.oxford, CACHE_DIR)
         if "synthetic" in wanted:
             import model_error as M
+            params = dict(M.DEFAULTS)
+            for kv in a.synthetic:
+                k, _, v = kv.partition("=")
+                if k not in M.DEFAULTS or not v:
+                    raise BenchError(f"--synthetic {kv}: parameters are {', '.join(M.DEFAULTS)}")
+                vals = [float(x) for x in v.split(",")]
+                params[k] = vals[0] if len(vals) == 1 else tuple(vals)
+                if k in ("n", "width", "height"):
+                    params[k] = int(vals[0])
+            params = {k: list(v) if isinstance(v, tuple) else v for k, v in params.items()}
             groups["synthetic"], metas["synthetic"] = synthetic_items(
-                CACHE_DIR, a.synthetic_count, M.DEFAULTS)
+                CACHE_DIR, a.synthetic_count, params)
     except BenchError as e:
         log(f"error: {e}")
         return 2
@@ -827,6 +853,11 @@ def main(argv=None):
         return 2
     t_flows = time.perf_counter() - t_start
     res = evaluate(exe, groups, a.jobs)
+    if "tum" in res and "oxford" in res:
+        rows = res["tum"]["rows"] + res["oxford"]["rows"]
+        combined = {m: summarize(rows, m) for m in METHODS}
+    else:
+        combined = None
     t_total = time.perf_counter() - t_start
     import poselib
     import cv2
@@ -838,7 +869,8 @@ def main(argv=None):
                                                 "poselib": "estimate_shared_focal_relative_pose, default options"},
            "seconds": {"build": round(t_build, 1), "flows": round(t_flows - t_build, 1),
                        "total": round(t_total, 1)},
-           "groups": {g: {"title": GROUP_TITLES[g], "meta": metas[g], **res[g]} for g in res}}
+           "groups": {g: {"title": GROUP_TITLES[g], "meta": metas[g], **res[g]} for g in res},
+           "real_plain_summary": combined}
     doc = _clean(doc)
     if not a.quiet:
         print(f"# realbench: flowcal {doc['library']} vs PoseLib {doc['poselib']} "
@@ -850,6 +882,10 @@ def main(argv=None):
     for g in res:
         for m in METHODS:
             print(summary_line(g, m, res[g]["summary"][m]))
+    if combined:
+        for m in METHODS:
+            print(summary_line("real", m, combined[m]))
+        print("(real = tum + oxford: every real flow without rolling-shutter correction)")
     print(f"({t_total:.1f} s: build {t_build:.1f} s, flows {t_flows - t_build:.1f} s, "
           f"solves {t_total - t_flows:.1f} s)")
     if a.json:
