@@ -1,0 +1,45 @@
+# tools/python/CMakeLists.txt - the flowcal Python package, built by scikit-build-core
+# (pyproject.toml): the C library from this repository's src/ through the top-level
+# CMakeLists.txt (its FLOWCAL_SOURCES, in double), and the extension flowcal._flowcal.
+cmake_minimum_required(VERSION 3.25)
+project(flowcal_python LANGUAGES C)
+
+get_filename_component(FLOWCAL_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
+if(NOT EXISTS "${FLOWCAL_ROOT}/include/flowcal.h" OR NOT EXISTS "${FLOWCAL_ROOT}/src/solve.c")
+  message(FATAL_ERROR
+    "flowcal's Python package builds the C library from the repository it sits in "
+    "(../../src), which is not here. Install it from a checkout: pip install ./tools/python")
+endif()
+
+# The library as the top-level project defines it, so its source list, include paths
+# and definitions are the repository's own. Double precision, the portable eigen-solver,
+# position-independent (it goes into a shared module), no tests, no command-line tool,
+# and warnings not fatal (a user's newer compiler must not stop pip install).
+set(FLOWCAL_REAL double)
+set(FLOWCAL_EIGENSOLVER jacobi)
+set(FLOWCAL_WERROR OFF)
+set(FLOWCAL_BUILD_TOOLS OFF)
+set(FLOWCAL_BUILD_TESTS OFF)
+set(BUILD_TESTING OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_subdirectory("${FLOWCAL_ROOT}" flowcal EXCLUDE_FROM_ALL)
+
+find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+python_add_library(_flowcal MODULE csrc/_flowcal.c WITH_SOABI)
+target_link_libraries(_flowcal PRIVATE flowcal::flowcal)
+
+# Fields flowcal.h may gain during development, found by name (never by offset).
+include(CheckStructHasMember)
+set(CMAKE_REQUIRED_INCLUDES "${FLOWCAL_ROOT}/include")
+set(CMAKE_REQUIRED_DEFINITIONS -DFLOWCAL_REAL_DOUBLE=1)
+check_struct_has_member("flowcal_result" model flowcal.h FLOWCAL_PY_RESULT_HAS_MODEL
+                        LANGUAGE C)
+unset(CMAKE_REQUIRED_INCLUDES)
+unset(CMAKE_REQUIRED_DEFINITIONS)
+if(FLOWCAL_PY_RESULT_HAS_MODEL)
+  target_compile_definitions(_flowcal PRIVATE FLOWCAL_PY_RESULT_HAS_MODEL=1)
+endif()
+
+# Only this component goes into the wheel (pyproject.toml: install.components), not
+# the library's own install rules (headers, CMake package, pkg-config).
+install(TARGETS _flowcal LIBRARY DESTINATION flowcal COMPONENT python)

@@ -1,0 +1,380 @@
+"""flowcal: focal length, its rate, ego-motion and depth from optical flow.
+
+A numpy binding of the flowcal C library (built in double precision from the
+repository's ``src/`` when the package is installed)::
+
+    import flowcal
+    res = flowcal.solve(points, flows, (cx, cy))      # points, flows: N x 2 arrays
+    if res.ok:
+        print(res.f, res.f_sigma, res.omega, res.v_dir, res.depths[res.inliers])
+    else:
+        print(res.status.name)                         # e.g. FOCAL_UNDETERMINED
+
+Failures of the data (a status other than ``Status.OK``) are *returned*, not raised:
+``res.status`` says why, ``res.ok`` is False, the estimates are NaN and the per-point
+arrays are None; ``res.raise_for_status()`` (or ``solve(..., check=True)``) turns them
+into a :class:`FlowcalError`. Bad input (shapes, dtypes, NaN/Inf, options out of range)
+raises ``TypeError``/``ValueError`` before anything is solved.
+
+Frames and units are those of ``include/flowcal.h``: the OpenCV camera frame, time in
+the unit of the flow, depths for ``|v| = 1``.
+"""
+
+import enum
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from . import _flowcal
+
+__all__ = ["solve", "Result", "Fusion", "Status", "Model", "Estimator", "FlowcalError",
+           "workspace_size", "status_str", "default_options", "MIN_POINTS", "REAL",
+           "__version__"]
+
+__version__ = _flowcal.VERSION
+REAL = _flowcal.REAL
+"""The library's real type (always "double" in this package)."""
+MIN_POINTS = _flowcal.MIN_POINTS
+"""The least number of samples flowcal_solve() accepts (FLOWCAL_MIN_POINTS)."""
+
+
+def status_str(code):
+    """flowcal_status_str(code): the library's name of a status code."""
+    return _flowcal.status_str(int(code))
+
+
+def _status_members():
+    # Every code the library names, read from flowcal_status_str() itself, so a code
+    # added to flowcal.h appears here without a change to this file.
+    members = {}
+    for code in range(0, -256, -1):
+        name = _flowcal.status_str(code)
+        if name != "unknown":
+            members[name.upper()] = code
+    return members
+
+
+Status = enum.IntEnum("Status", _status_members(), module=__name__)
+Status.__doc__ = ("flowcal_status: 0 is OK, every failure negative. The member names are "
+                  "those of flowcal_status_str() in upper case (str(status) via .name.lower() "
+                  "gives the library's name).")
+
+
+class Model(enum.IntEnum):
+    """What is unknown about the camera (flowcal_model)."""
+    FREE = _flowcal.MODEL_FREE                 # f and fdot unknown (zooming camera)
+    FIXED_FOCAL = _flowcal.MODEL_FIXED_FOCAL   # f unknown, fdot = 0
+    KNOWN_FOCAL = _flowcal.MODEL_KNOWN_FOCAL   # f given (focal=...): ego-motion only
+
+
+class Estimator(enum.IntEnum):
+    """Estimator of pi(C, W) (flowcal_estimator)."""
+    J1 = _flowcal.EST_J1
+    IRLS = _flowcal.EST_IRLS
+    IRLS_PAPER = _flowcal.EST_IRLS_PAPER
+
+
+class FlowcalError(RuntimeError):
+    """A flowcal status other than OK, raised by Result.raise_for_status() or
+    solve(..., check=True). ``.status`` is the Status, ``.result`` the Result."""
+
+    def __init__(self, status, result=None):
+        self.status = Status(status)
+        self.result = result
+        super().__init__("flowcal: %s" % self.status.name.lower())
+
+
+def default_options():
+    """flowcal_options_init(), as a dict of field name to value."""
+    return _flowcal.default_options()
+
+
+def _enum_value(enum_cls, name, value):
+    if isinstance(value, enum_cls):
+        return int(value)
+    if isinstance(value, str):
+        try:
+            return int(enum_cls[value.upper()])
+        except KeyError:
+            pass
+    choices = ", ".join(repr(m.name.lower()) for m in enum_cls)
+    raise ValueError("%s must be one of %s, not %r" % (name, choices, value))
+
+
+def _real_array(name, a, shape_desc, ndim, last):
+    """a as a float64 ndarray of ndim dimensions (last one of size `last`), all finite."""
+    try:
+        arr = np.asarray(a)
+    except Exception as e:  # ragged lists and the like
+        raise TypeError("%s: cannot be read as an array (%s)" % (name, e)) from None
+    if arr.dtype.kind in "iuf":
+        arr = arr.astype(np.float64, copy=False)
+    elif arr.dtype.kind == "O":
+        for x in arr.flat:
+            if not isinstance(x, numbers.Real):
+                raise TypeError("%s: element %r of type %s is not a real number"
+                                % (name, x, type(x).__name__))
+        try:
+            arr = arr.astype(np.float64)
+        except (TypeError, ValueError) as e:
+            raise TypeError("%s: cannot convert to float64 (%s)" % (name, e)) from None
+    else:
+        raise TypeError("%s: dtype %s cannot be converted to float64; need real numbers"
+                        % (name, arr.dtype))
+    if arr.ndim != ndim or arr.shape[-1] != last:
+        raise ValueError("%s must have shape %s, got %s" % (name, shape_desc, arr.shape))
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        where = np.argwhere(bad)[0]
+        raise ValueError("%s contains NaN or Inf (first at index %s)"
+                         % (name, tuple(int(i) for i in where)))
+    return arr
+
+
+def _undetermined(s):
+    # FLOWCAL_REAL_MAX marks a parameter the data do not fix: inf in Python.
+    return math.inf if s >= _flowcal.REAL_MAX else s
+
+
+@dataclass(frozen=True, repr=False, eq=False)
+class Result:
+    """What flowcal.solve() found; see flowcal_result in flowcal.h.
+
+    On success (``ok``): the estimates f, fdot (pixels, pixels per unit time), omega
+    (rad per unit time, 3), v_dir (unit 3-vector) and their standard deviations
+    f_sigma, fdot_sigma, omega_sigma (3), v_dir_sigma (radians); inf where the data do
+    not fix a parameter, 0 for what the model holds fixed, NaN when refine=False (no
+    refinement, no sigmas). ``inliers`` (bool, N), ``depths`` (N, |v| = 1, 0 for a
+    point on the line of translation) and ``points`` (N x 3, camera frame).
+
+    On failure: ``status`` says why; the estimates and sigmas are NaN and inliers,
+    depths and points are None. n_inliers and sigma are set as soon as the robust step
+    has run, as in C.
+    """
+    status: "Status"
+    f: float
+    fdot: float
+    omega: np.ndarray
+    v_dir: np.ndarray
+    f_sigma: float
+    fdot_sigma: float
+    omega_sigma: np.ndarray
+    v_dir_sigma: float
+    n: int
+    n_inliers: int
+    sigma: float
+    samples: int
+    iterations: int
+    refine_iterations: int
+    C: np.ndarray
+    W: np.ndarray
+    model: "Model"
+    inliers: Optional[np.ndarray]
+    depths: Optional[np.ndarray]
+    points: Optional[np.ndarray]
+    raw: dict = field(default_factory=dict)
+    """Every field of the C flowcal_result the binding read, as it was."""
+
+    @property
+    def ok(self):
+        return self.status == Status.OK
+
+    def raise_for_status(self):
+        """Raises FlowcalError unless the status is OK; returns self otherwise."""
+        if not self.ok:
+            raise FlowcalError(self.status, self)
+        return self
+
+    def __repr__(self):
+        if not self.ok:
+            return "<flowcal.Result %s n=%d n_inliers=%d>" % (
+                self.status.name.lower(), self.n, self.n_inliers)
+        return ("<flowcal.Result ok f=%.6g±%.2g fdot=%.4g omega=%s v_dir=%s n_inliers=%d/%d>"
+                % (self.f, self.f_sigma, self.fdot, np.array2string(self.omega, precision=5),
+                   np.array2string(self.v_dir, precision=4), self.n_inliers, self.n))
+
+
+def _model_of(raw, requested):
+    # flowcal_result.model, when flowcal.h has it (the model the answer is in); else the
+    # model asked for.
+    try:
+        return Model(raw["model"])
+    except (KeyError, ValueError):
+        return requested
+
+
+def workspace_size(n, **options):
+    """flowcal_workspace_size(n, options): bytes of workspace a solve of n samples takes."""
+    return _flowcal.workspace_size(int(n), options or None)
+
+
+def solve(points, flows, principal_point, *, model="free", focal=None, robust=True,
+          seed=1, noise_ratio=1.0, estimator=None, outlier_fraction=None,
+          confidence=None, adaptive=None, max_samples=None, inlier_k=None,
+          reclassify=None, refine=None, max_iterations=None, tolerance=None,
+          degeneracy_tol=None, check=False):
+    """Focal length, its rate, ego-motion and depths from one optical-flow field.
+
+    points: N x 2 image positions (pixels); flows: N x 2 image velocities (pixels per
+    unit time) at those positions; principal_point: (cx, cy) in pixels. Any array-like
+    of real numbers (converted to float64; the inputs are never modified).
+
+    model: 'free' (f and fdot unknown), 'fixed_focal' (fdot = 0) or 'known_focal'
+    (then focal= gives f in pixels; ego-motion only). robust: LMedS with outlier
+    rejection (default) or a fit of every point. seed: the LMedS seed (same seed, same
+    answer). noise_ratio: sigma(velocity) / sigma(position). The other options are the
+    fields of flowcal_options of the same name (None: the library's default, see
+    default_options()); estimator is 'irls', 'j1' or 'irls_paper'.
+
+    Returns a Result. A failure of the data is a Result whose status says why (raised
+    as FlowcalError with check=True). Bad input raises TypeError or ValueError. The GIL
+    is released while the library runs.
+    """
+    pts = _real_array("points", points, "(N, 2)", 2, 2)
+    fl = _real_array("flows", flows, "(N, 2)", 2, 2)
+    if pts.shape[0] != fl.shape[0]:
+        raise ValueError("points and flows must have the same length, got %d and %d"
+                         % (pts.shape[0], fl.shape[0]))
+    pp = _real_array("principal_point", principal_point, "(2,)", 1, 2)
+    model_v = Model(_enum_value(Model, "model", model))
+    if model_v == Model.KNOWN_FOCAL:
+        if focal is None:
+            raise ValueError("model='known_focal' needs focal= (pixels, > 0)")
+        try:
+            focal = float(focal)
+        except (TypeError, ValueError):
+            raise TypeError("focal must be a real number, not %r" % (focal,)) from None
+        if not (math.isfinite(focal) and focal > 0):
+            raise ValueError("focal must be finite and > 0, got %r" % focal)
+    elif focal is not None:
+        raise ValueError("focal= is only used with model='known_focal' (model=%r)"
+                         % model_v.name.lower())
+
+    opts = {
+        "cx": float(pp[0]), "cy": float(pp[1]), "model": int(model_v), "focal": focal,
+        "robust": robust, "seed": seed, "noise_ratio": noise_ratio,
+        "estimator": None if estimator is None else _enum_value(Estimator, "estimator",
+                                                                 estimator),
+        "outlier_fraction": outlier_fraction, "confidence": confidence,
+        "adaptive": adaptive, "max_samples": max_samples, "inlier_k": inlier_k,
+        "reclassify": reclassify, "refine": refine, "max_iterations": max_iterations,
+        "tolerance": tolerance, "degeneracy_tol": degeneracy_tol,
+    }
+    n = pts.shape[0]
+    # Every buffer is private to this call: the flow as the C struct array (x, y, u, v),
+    # the workspace (flowcal_workspace_size bytes, once per call) and the outputs.
+    flow = np.empty((n, 4), dtype=np.float64)
+    flow[:, 0:2] = pts
+    flow[:, 2:4] = fl
+    work = np.empty(_flowcal.workspace_size(n, opts), dtype=np.uint8)
+    inliers = np.zeros(n, dtype=np.bool_)
+    depths = np.zeros(n, dtype=np.float64)
+    xyz = np.zeros((n, 3), dtype=np.float64)
+    raw = _flowcal._solve(flow, opts, work, inliers, depths, xyz)
+
+    status = Status(raw["status"])
+    if status == Status.BAD_ARG:
+        used = {k: v for k, v in opts.items() if v is not None}
+        raise ValueError("flowcal_solve refused the options (bad_arg): one is out of its "
+                         "range in flowcal.h (e.g. refine=False with a fixed or known "
+                         "focal length); options given: %r" % used)
+    if status == Status.WORKSPACE_TOO_SMALL:  # cannot happen: the size came from the library
+        raise RuntimeError("flowcal: workspace_too_small with flowcal_workspace_size() bytes")
+
+    ok = status == Status.OK
+    refined = ok and bool(default_options()["refine"] if refine is None else refine)
+    nan = math.nan
+
+    def scalar(k, sig=False):
+        if not ok or (sig and not refined):
+            return nan
+        return _undetermined(raw[k]) if sig else raw[k]
+
+    def vector(k, sig=False):
+        a = np.array(raw[k], dtype=np.float64)
+        if not ok or (sig and not refined):
+            a[:] = nan
+        elif sig:
+            a[a >= _flowcal.REAL_MAX] = math.inf
+        return a
+
+    res = Result(
+        status=status,
+        f=scalar("f"), fdot=scalar("fdot"), omega=vector("omega"), v_dir=vector("v_dir"),
+        f_sigma=scalar("f_sigma", True), fdot_sigma=scalar("fdot_sigma", True),
+        omega_sigma=vector("omega_sigma", True), v_dir_sigma=scalar("v_dir_sigma", True),
+        n=raw["n"], n_inliers=raw["n_inliers"], sigma=raw["sigma"], samples=raw["samples"],
+        iterations=raw["iterations"], refine_iterations=raw["refine_iterations"],
+        C=vector("C").reshape(3, 3), W=vector("W").reshape(3, 3),
+        model=_model_of(raw, model_v),
+        inliers=inliers if ok else None, depths=depths if ok else None,
+        points=xyz if ok else None, raw=raw)
+    if check:
+        res.raise_for_status()
+    return res
+
+
+class Fusion:
+    """One focal length from the frames of one camera (flowcal_fusion_init/add).
+
+    A scalar Kalman filter on f whose variance grows by (drift f)^2 per frame; a frame
+    outside `gate` combined sigmas is rejected, and `restart` rejected frames in a row
+    that agree replace the estimate. ``add(f, f_sigma)`` returns the Status: OK (fused),
+    INCONSISTENT (rejected, not fused) or DEGENERATE_DATA (f_sigma = inf: the frame
+    does not fix f); f <= 0, f_sigma <= 0 or NaN raise ValueError.
+    """
+
+    def __init__(self, drift=0.0, *, gate=None, restart=None):
+        self._state = bytearray(_flowcal.SIZEOF_FUSION)
+        drift = float(drift)
+        if not (math.isfinite(drift) and drift >= 0):
+            raise ValueError("drift must be finite and >= 0, got %r" % drift)
+        _flowcal.fusion_init(self._state, drift)
+        if gate is not None or restart is not None:
+            st = _flowcal.fusion_get(self._state)
+            gate = st["gate"] if gate is None else float(gate)
+            restart = st["restart"] if restart is None else int(restart)
+            if not (math.isfinite(gate) and gate > 0):
+                raise ValueError("gate must be finite and > 0, got %r" % gate)
+            if not 1 <= restart <= 0xFFFFFFFF:
+                raise ValueError("restart must be >= 1, got %r" % restart)
+            _flowcal.fusion_set(self._state, drift, gate, restart)
+
+    def add(self, f, f_sigma):
+        """Adds one frame's f and f_sigma (pixels); returns the Status."""
+        f = float(f)
+        f_sigma = float(f_sigma)
+        if f_sigma == math.inf:  # "undetermined", as Result reports it
+            f_sigma = _flowcal.REAL_MAX
+        st = Status(_flowcal.fusion_add(self._state, f, f_sigma))
+        if st in (Status.BAD_ARG, Status.NONFINITE):
+            raise ValueError("Fusion.add: f and f_sigma must be finite and > 0 (%s: f=%r, "
+                             "f_sigma=%r)" % (st.name.lower(), f, f_sigma))
+        return st
+
+    def add_result(self, result):
+        """Adds a Result of solve(); a failed one is not added and its status returned."""
+        if not result.ok:
+            return result.status
+        if not math.isfinite(result.f_sigma) and result.f_sigma != math.inf:
+            raise ValueError("Fusion.add_result: the result has no f_sigma (refine=False)")
+        return self.add(result.f, result.f_sigma)
+
+    def _get(self, key):
+        return _flowcal.fusion_get(self._state)[key]
+
+    f = property(lambda self: self._get("f"), doc="fused focal length (0 before a frame)")
+    f_sigma = property(lambda self: self._get("f_sigma"), doc="its standard deviation")
+    frames = property(lambda self: self._get("frames"), doc="frames in the estimate")
+    rejected = property(lambda self: self._get("rejected"), doc="frames given, not in it")
+    drift = property(lambda self: self._get("drift"))
+    gate = property(lambda self: self._get("gate"))
+    restart = property(lambda self: self._get("restart"))
+
+    def __repr__(self):
+        s = _flowcal.fusion_get(self._state)
+        return "<flowcal.Fusion f=%.6g±%.2g frames=%d rejected=%d>" % (
+            s["f"], s["f_sigma"], s["frames"], s["rejected"])
