@@ -24,7 +24,12 @@ Groups (one table each; every method sees the SAME correspondences):
                from the given cameras. Large motion (16-45 px/step, 8-13 deg of rotation):
                the differential model does not hold here, a model-error case.
   synthetic    tools/flow/model_error.py: rigid scenes seen in two discrete views at +-dt
-               with large motion, a rolling shutter and spatially correlated tracker noise.
+               with large motion, a rolling shutter and spatially correlated tracker noise
+               (40 scenes, seeds 1..40; --synthetic KEY=VALUE changes a parameter).
+  synthetic-control  the same scenes without the model errors (no rolling shutter, no
+               correlated noise, 2-5 px/frame; white noise and outliers kept): where the
+               noise model holds, flowcal's sigma should be calibrated (~68% within 1 sigma),
+               so the difference between the two groups is the model error.
 
 Methods:
   default      `flowcal solve --pp CX,CY FLOW.csv` (the library's defaults)
@@ -88,8 +93,13 @@ GROUP_TITLES = {
     "oxford": "Oxford Model House, consecutive views (large motion: model error)",
     "synthetic": "Synthetic model error (tools/flow/model_error.py: discrete views, "
                  "rolling shutter, correlated noise)",
+    "synthetic-control": "Synthetic control: the same scenes without model error (no rolling "
+                         "shutter, no correlated noise, small motion 2-5 px/frame)",
 }
-ALL_GROUPS = ("tum", "tum-rs", "oxford", "synthetic")
+ALL_GROUPS = ("tum", "tum-rs", "oxford", "synthetic", "synthetic-control")
+# the control group: model_error.py's scenes with the model errors switched off; white
+# noise and outliers kept. Where flowcal's sigma is calibrated, this group shows it.
+CONTROL = {"readout": 0.0, "corr_px": 0.0, "flow_px": [2.0, 5.0]}
 
 
 class BenchError(Exception):
@@ -448,11 +458,11 @@ def oxford_items(data, cache):
 
 # ---- synthetic -----------------------------------------------------------------------
 
-def synthetic_items(cache, count, params):
+def synthetic_items(cache, count, params, name="synthetic"):
     import model_error as M
     key = sha_files([os.path.join(HERE, "model_error.py")],
                     f"synthetic v{EXTRACT_VERSION} {count} {sorted(params.items())}")
-    folder = os.path.join(cache, "flows", "synthetic")
+    folder = os.path.join(cache, "flows", name)
     m = load_group(folder, key)
     if m:
         return m["items"], m["meta"]
@@ -695,7 +705,7 @@ def group_md(name, res, meta=None):
 
 
 def summary_line(g, m, s):
-    return (f"{g:9s} {m:11s} answered {s['answered']:2d}/{s['total']:<2d}  median |f err| "
+    return (f"{g:17s} {m:11s} answered {s['answered']:2d}/{s['total']:<2d}  median |f err| "
             f"{pct(s['median_f_err_answers']):>7s} (answers) {pct(s['median_f_err_all']):>7s} "
             f"(all)  1σ {pct(s['within_1sigma'], '.0f'):>4s}  3σ "
             f"{pct(s['within_3sigma'], '.0f'):>4s}  wrong basin {s['wrong_basin']}")
@@ -792,7 +802,7 @@ def main(argv=None):
                          "../shared/data/oxford-house)")
     ap.add_argument("--groups", default=",".join(ALL_GROUPS),
                     help="comma list of %s (default all)" % ", ".join(ALL_GROUPS))
-    ap.add_argument("--synthetic-count", type=int, default=24,
+    ap.add_argument("--synthetic-count", type=int, default=40,
                     help="synthetic scenes (seeds 1..N; default %(default)s)")
     ap.add_argument("--synthetic", action="append", default=[], metavar="KEY=VALUE",
                     help="override a model_error.py parameter (repeatable; VALUE is a "
@@ -831,7 +841,7 @@ def main(argv=None):
                     groups[g], metas[g] = it[g], me[g]
         if "oxford" in wanted:
             groups["oxford"], metas["oxford"] = oxford_items(a.oxford, CACHE_DIR)
-        if "synthetic" in wanted:
+        if "synthetic" in wanted or "synthetic-control" in wanted:
             import model_error as M
             params = dict(M.DEFAULTS)
             for kv in a.synthetic:
@@ -843,8 +853,12 @@ def main(argv=None):
                 if k in ("n", "width", "height"):
                     params[k] = int(vals[0])
             params = {k: list(v) if isinstance(v, tuple) else v for k, v in params.items()}
-            groups["synthetic"], metas["synthetic"] = synthetic_items(
-                CACHE_DIR, a.synthetic_count, params)
+            if "synthetic" in wanted:
+                groups["synthetic"], metas["synthetic"] = synthetic_items(
+                    CACHE_DIR, a.synthetic_count, params)
+            if "synthetic-control" in wanted:
+                groups["synthetic-control"], metas["synthetic-control"] = synthetic_items(
+                    CACHE_DIR, a.synthetic_count, {**params, **CONTROL}, "synthetic-control")
     except BenchError as e:
         log(f"error: {e}")
         return 2

@@ -1,0 +1,117 @@
+"""Checks of the measuring instrument itself (tools/flow/realbench.py, model_error.py):
+the synthetic generator's geometry, the PoseLib translation convention, the Oxford truth,
+and the report code. `python3 -m pytest tools/flow/test_realbench.py -q` (~5 s); the
+Oxford test skips without the data, the flowcal test without $FLOWCAL_BIN."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+import model_error as M  # noqa: E402
+import realbench as RB  # noqa: E402
+
+
+def test_transport_is_the_closed_form_and_integrates_the_convention():
+    rng = np.random.default_rng(1)
+    X0 = rng.random((20, 3)) + [0, 0, 3]
+    om, v = np.array([0.02, -0.05, 0.01]), np.array([0.1, 0.02, 0.05])
+    for t in (0.5, -0.5, 2.0):
+        E, g = M.motion(om, v, t)
+        assert np.abs(X0 @ E.T - g - M.transport(X0, om, v, t)).max() < 1e-12
+    h = 1e-6   # d/dt X at 0 is flowcal's -omega x X - v
+    d = (M.transport(X0, om, v, h) - M.transport(X0, om, v, -h)) / (2 * h)
+    assert np.abs(d - (-np.cross(om, X0) - v)).max() < 1e-8
+
+
+def test_rolling_shutter_points_sit_on_their_own_row():
+    sc = M.scene(5, readout=0.6, corr_px=0, white_px=0, outliers=0)
+    P = sc["params"]
+    # re-derive: each observed point must be the projection at its own row's instant
+    rng = np.random.default_rng(0)
+    X0 = np.c_[rng.random((50, 2)) * 4 - 2, 4 + rng.random(50)]
+    p, _ = M.project_rs(X0, sc["f"], sc["pp"], sc["omega"], sc["v"], 0.5, 0.6, P["height"])
+    t = 0.5 + 0.6 * (p[:, 1] - P["height"] / 2) / P["height"]
+    q, _ = M.project(X0, sc["f"], sc["pp"], sc["omega"], sc["v"], t)
+    assert np.abs(p - q).max() < 1e-9
+
+
+def test_small_noise_free_motion_is_the_differential_model():
+    sc = M.scene(3, flow_px=0.5, readout=0, corr_px=0, white_px=0, outliers=0)
+    tr = M.truth(sc)
+    # the midpoint flow of tiny motion is the instantaneous flow at the midpoint (to O(dt^2))
+    f, pp = tr["f_true"], np.array(tr["pp"])
+    mid = sc["mid"]
+    # depth at the midpoint is not stored: compare the epipolar residual instead
+    x = np.c_[(mid - pp) / f, np.ones(len(mid))]
+    u = np.c_[sc["vel"] / f, np.zeros(len(mid))]
+    om, v = np.array(tr["omega_true"]), np.array(tr["v_true"])
+    # instantaneous epipolar constraint (Xdot = -omega x X - v): (v x x) . (u + omega x x) = 0
+    r = np.einsum("ij,ij->i", np.cross(v, x), u + np.cross(om, x))
+    scale = np.linalg.norm(np.cross(v, x), axis=1) * np.linalg.norm(u, axis=1)
+    assert np.median(np.abs(r) / scale) < 1e-2
+
+
+def test_poselib_translation_direction_and_focal_on_exact_views(tmp_path):
+    pytest.importorskip("poselib")
+    sc = M.scene(8, readout=0, corr_px=0, white_px=0, outliers=0)
+    tr = M.truth(sc)
+    views = tmp_path / "v.csv"
+    RB.write_views(str(views), sc["p1"], sc["p2"])
+    out = RB.run_poselib({"views": str(views), "pp": tr["pp"]})
+    assert out["status"] == "ok"
+    assert abs(out["f"] / tr["f_true"] - 1) < 1e-3
+    assert RB.angle_deg(out["v_dir"], tr["v_true"]) < 1.0
+
+
+def test_oxford_truth_predicts_the_measured_flow():
+    data = os.environ.get("FLOWCAL_OXFORD_DATA", RB.DEFAULT_OXFORD)
+    if not os.path.isfile(os.path.join(data, "3D", "house.p3d")):
+        pytest.skip("no Oxford Model House data")
+    pairs = RB.oxford_pairs(data)
+    assert len(pairs) == 9
+    for p in pairs:
+        assert p["check_reproj_px"] < 1.0
+        assert p["check_flow_err_px"] < 2.0          # the truth explains the flow ...
+        assert p["check_flow_err_px_neg_v"] > 50.0    # ... and its sign matters
+
+
+def test_flowcal_on_exact_small_motion(tmp_path):
+    exe = os.environ.get("FLOWCAL_BIN")
+    if not exe:
+        pytest.skip("set FLOWCAL_BIN to a flowcal binary")
+    sc = M.scene(3, flow_px=1.0, readout=0, corr_px=0, white_px=0, outliers=0)
+    tr = M.truth(sc)
+    csv = tmp_path / "f.csv"
+    RB.write_xyuv(str(csv), sc["mid"], sc["vel"])
+    out = RB.run_flowcal(exe, {"csv": str(csv), "pp": tr["pp"]}, [])
+    assert out["status"] == "ok"
+    assert abs(out["f"] / tr["f_true"] - 1) < 1e-3
+    assert RB.angle_deg(out["v_dir"], tr["v_true"]) < 1.0
+
+
+def test_summary_and_compare():
+    item = {"f_true": 500.0, "v_true": [1, 0, 0]}
+    rows = []
+    for f, st, sig, vd in ((510, "ok", 10, [1, 0, 0]), (600, "ok", 10, [-1, 0.1, 0]),
+                           (None, "focal_undetermined", None, None)):
+        est = {"status": st, "f": f, "f_sigma": sig, "v_dir": vd, "seconds": 0.01}
+        rows.append({"id": f"r{len(rows)}", "default": RB.score(item, est),
+                     "fixed-focal": RB.score(item, est), "poselib": RB.score(item, est)})
+        for m in RB.METHODS:
+            rows[-1][m]["seconds"] = 0.01
+    s = RB.summarize(rows, "default")
+    assert (s["answered"], s["total"], s["wrong_basin"]) == (2, 3, 1)
+    assert s["median_f_err_answers"] == pytest.approx(0.11)
+    assert s["median_f_err_all"] == pytest.approx(0.2)
+    assert s["within_1sigma"] == 0.5 and s["within_3sigma"] == 0.5
+    doc = {"library": "x", "date": "d", "groups": {"tum": {"rows": rows, "summary": {
+        m: RB.summarize(rows, m) for m in RB.METHODS}}}}
+    text = RB.compare_md(doc, json.loads(json.dumps(doc)))
+    assert "No flow changed" in text
