@@ -26,6 +26,9 @@ add_subdirectory("${FLOWCAL_ROOT}" flowcal EXCLUDE_FROM_ALL)
 
 find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
 python_add_library(_flowcal MODULE csrc/_flowcal.c WITH_SOABI)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(_flowcal PRIVATE -Wall -Wextra -Wconversion -Wshadow)
+endif()
 target_link_libraries(_flowcal PRIVATE flowcal::flowcal)
 
 # Fields flowcal.h may gain during development, found by name (never by offset).
