@@ -63,9 +63,12 @@ DEFAULTS = {
 
 
 def _draw(rng, spec):
+    """A value in [lo, hi] or the fixed value; one number drawn from rng either way, so
+    that the other draws of a seed do not move when a parameter is fixed."""
+    u = rng.random()
     if isinstance(spec, (tuple, list)):
         lo, hi = spec
-        return float(lo + (hi - lo) * rng.random())
+        return float(lo + (hi - lo) * u)
     return float(spec)
 
 
@@ -120,10 +123,10 @@ def project_rs(X0, f, pp, omega, v, t, readout, height, iters=10):
 
 def smooth_field(rng, pts, rms, length, bumps=12, width=640, height=480):
     """A random smooth 2-D displacement field at pts, RMS `rms` over the points."""
+    c = rng.random((bumps, 2)) * [width, height]   # drawn even for rms = 0 (same stream)
+    a = rng.standard_normal((bumps, 2))
     if rms <= 0:
         return np.zeros_like(pts)
-    c = rng.random((bumps, 2)) * [width, height]
-    a = rng.standard_normal((bumps, 2))
     d2 = ((pts[:, None, :] - c[None, :, :]) ** 2).sum(-1)
     g = np.exp(-d2 / (2 * length ** 2)) @ a
     s = np.sqrt(np.mean((g ** 2).sum(1)))
@@ -144,7 +147,9 @@ def scene(seed, **params):
     and the parameters drawn. Deterministic in (seed, params)."""
     P = dict(DEFAULTS)
     P.update(params)
-    rng = np.random.default_rng(seed)
+    # one stream for the scene, one per view's tracker errors, one for the outliers: switching
+    # one error off (a parameter at 0) leaves the scene and the other errors as they were
+    rng, rn1, rn2, ro = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4))
     w, h = P["width"], P["height"]
     f = _draw(rng, P["f"])
     pp = np.array([w / 2 + rng.uniform(-10, 10), h / 2 + rng.uniform(-10, 10)])
@@ -180,15 +185,15 @@ def scene(seed, **params):
     m = len(p1)
     disp = np.median(np.linalg.norm(p2 - p1, axis=1)) if m else 0.0
     # tracker errors: correlated field per view, white noise, outliers
-    p1 = p1 + smooth_field(rng, p1, P["corr_px"], P["corr_len"], width=w, height=h) \
-        + P["white_px"] * rng.standard_normal(p1.shape)
-    p2 = p2 + smooth_field(rng, p2, P["corr_px"], P["corr_len"], width=w, height=h) \
-        + P["white_px"] * rng.standard_normal(p2.shape)
+    p1 = p1 + smooth_field(rn1, p1, P["corr_px"], P["corr_len"], width=w, height=h) \
+        + P["white_px"] * rn1.standard_normal(p1.shape)
+    p2 = p2 + smooth_field(rn2, p2, P["corr_px"], P["corr_len"], width=w, height=h) \
+        + P["white_px"] * rn2.standard_normal(p2.shape)
     n_out = int(round(P["outliers"] * m))
     if n_out:
-        idx = rng.choice(m, n_out, replace=False)
-        a = 2 * math.pi * rng.random(n_out)
-        r = 2 * disp * (0.5 + rng.random(n_out))
+        idx = ro.choice(m, n_out, replace=False)
+        a = 2 * math.pi * ro.random(n_out)
+        r = 2 * disp * (0.5 + ro.random(n_out))
         p2[idx] = p1[idx] + np.c_[r * np.cos(a), r * np.sin(a)]
     return {"seed": seed, "params": P, "f": f, "pp": pp, "omega": omega, "v": v,
             "readout": readout, "flow_px": flow, "disp_px": float(disp), "rot_share": share,

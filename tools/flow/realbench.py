@@ -51,7 +51,15 @@ The flows (CSV x,y,u,v for `flowcal solve`, and the two views x1,y1,x2,y2 for Po
 and their truth are cached in --cache (default build-realbench/ in the repository,
 ignored by git); the cache is rebuilt when extract_flow.py, tum_truth.py, model_error.py,
 this file's extraction code or the data change. With a warm cache a run is the flowcal
-solves only (~70 solves, seconds).
+solves only (238 solves: ~3 s on 2 cores; cold, with the build and PoseLib, ~40 s).
+
+Which model error costs what (same scenes, one error switched off at a time):
+    realbench.py --groups synthetic --synthetic corr_px=0     # no correlated tracker noise
+    realbench.py --groups synthetic --synthetic readout=0     # global shutter
+    realbench.py --groups synthetic --synthetic flow_px=2,5   # small motion
+("ms / solve" is the wall time of one `flowcal solve` process, start-up included, with
+--jobs solves in parallel on a shared machine: a rough cost, not a benchmark; PoseLib's
+is the time when its answer was computed, before caching.)
 
 The flowcal binary: --flowcal PATH, else $FLOWCAL_BIN, else this repository's tree built
 with CMake into CACHE/flowcal-build (target flowcal_cli; incremental, so every run
