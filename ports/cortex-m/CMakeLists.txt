@@ -17,7 +17,10 @@
 # Options: FLOWCAL_REAL (float|double), FLOWCAL_BOARD (see flowcal_target.cmake),
 # FLOWCAL_PORT_TESTS (ON: build and register the tests; OFF: the library only, as
 # tools/footprint.sh does), FLOWCAL_PORT_EXTRA_C_FLAGS (added to the library only,
-# e.g. "-fstack-usage -fcallgraph-info=su").
+# e.g. "-fstack-usage -fcallgraph-info=su"), FLOWCAL_PORT_FPSCR (FPU mode the startup
+# code sets for every test: empty = the reset mode, IEEE; "FZ", "DN" or "FZ;DN"; the
+# test fpu_mode checks that the mode took). The clang toolchain files
+# (toolchain-cortex-m4f-clang.cmake, -m7-clang) build the same project with clang.
 cmake_minimum_required(VERSION 3.25)
 project(flowcal_cortex_m LANGUAGES C)
 
@@ -36,6 +39,25 @@ if(FLOWCAL_REAL STREQUAL "double" AND FLOWCAL_ARM_CPU STREQUAL "cortex-m4f")
 endif()
 option(FLOWCAL_PORT_TESTS "Build the flowcal tests for the target and register them" ON)
 set(FLOWCAL_PORT_EXTRA_C_FLAGS "" CACHE STRING "Extra compile flags for the library only")
+set(FLOWCAL_PORT_FPSCR "" CACHE STRING
+  "FPSCR/FPDSCR mode bits the startup code sets: empty (IEEE), FZ, DN or FZ;DN")
+set(_fpscr_bits 0)
+foreach(b IN LISTS FLOWCAL_PORT_FPSCR)
+  if(b STREQUAL "FZ")
+    math(EXPR _fpscr_bits "${_fpscr_bits} | (1 << 24)" OUTPUT_FORMAT HEXADECIMAL)
+  elseif(b STREQUAL "DN")
+    math(EXPR _fpscr_bits "${_fpscr_bits} | (1 << 25)" OUTPUT_FORMAT HEXADECIMAL)
+  else()
+    message(FATAL_ERROR "FLOWCAL_PORT_FPSCR: FZ and/or DN, not '${b}'")
+  endif()
+endforeach()
+# The driver that links solve_probe.elf: the compiler itself with gcc; the clang
+# toolchain files link with arm-none-eabi-gcc (newlib's specs) and say so.
+if(NOT DEFINED FLOWCAL_ARM_LINK_DRIVER)
+  set(FLOWCAL_ARM_LINK_DRIVER "${CMAKE_C_COMPILER}")
+endif()
+message(STATUS "flowcal port: ${CMAKE_C_COMPILER_ID} ${CMAKE_C_COMPILER_VERSION}, "
+  "FPSCR mode bits ${_fpscr_bits} (${FLOWCAL_PORT_FPSCR})")
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
@@ -78,7 +100,7 @@ set_target_properties(flowcal_solve_probe PROPERTIES C_STANDARD 99 C_EXTENSIONS 
 separate_arguments(_cpu_flags UNIX_COMMAND "${FLOWCAL_ARM_CPU_FLAGS}")
 set(FLOWCAL_SOLVE_PROBE "${CMAKE_CURRENT_BINARY_DIR}/solve_probe.elf")
 add_custom_command(OUTPUT "${FLOWCAL_SOLVE_PROBE}"
-  COMMAND "${CMAKE_C_COMPILER}" ${_cpu_flags} --specs=nano.specs -nostartfiles
+  COMMAND "${FLOWCAL_ARM_LINK_DRIVER}" ${_cpu_flags} --specs=nano.specs -nostartfiles
           -e probe_entry -Wl,--gc-sections "-Wl,-Map=${FLOWCAL_SOLVE_PROBE}.map" -Wl,--cref
           $<TARGET_OBJECTS:flowcal_solve_probe> $<TARGET_FILE:flowcal> -lm
           -o "${FLOWCAL_SOLVE_PROBE}"
@@ -95,6 +117,17 @@ endif()
 # ---- the tests under QEMU ---------------------------------------------------------
 enable_testing()
 include("${CMAKE_CURRENT_SOURCE_DIR}/flowcal_target.cmake")
+if(NOT _fpscr_bits EQUAL 0)
+  target_compile_definitions(flowcal_cortex_m_startup PRIVATE
+    FLOWCAL_STARTUP_FPSCR=${_fpscr_bits}u)
+endif()
+
+# The FPU mode every test below runs in, checked (FPSCR, FPDSCR and the arithmetic).
+flowcal_add_target_test(fpu_mode fpu_mode.c)
+target_compile_definitions(fpu_mode PRIVATE FLOWCAL_STARTUP_FPSCR=${_fpscr_bits}u)
+target_compile_options(fpu_mode PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Werror)
+set_target_properties(fpu_mode PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+set_tests_properties(fpu_mode PROPERTIES LABELS "target;${FLOWCAL_BOARD}")
 
 # The tests' helpers (scene.c, truth.c) as in tests/CMakeLists.txt; they use double for
 # the ground truth, so they get the tests' warnings, not the library's.

@@ -41,6 +41,11 @@ void _fini(void);
 #define SCB_CFSR (*(volatile const uint32_t *)0xE000ED28u)
 #define SCB_MMFAR (*(volatile const uint32_t *)0xE000ED34u)
 #define SCB_BFAR (*(volatile const uint32_t *)0xE000ED38u)
+#define FPU_FPDSCR (*(volatile uint32_t *)0xE000EF3Cu)
+
+/* FPSCR mode bits (ARMv7-M ARM, A2.5.3): DN 25 (default NaN), FZ 24 (flush to zero). */
+#define FPSCR_DN (1u << 25)
+#define FPSCR_FZ (1u << 24)
 
 /* Semihosting operations (Arm semihosting v2). */
 #define SEMIHOST_SYS_WRITE0 0x04
@@ -120,6 +125,21 @@ void Reset_Handler(void)
     /* Full access to CP10/CP11 before any code can touch an FPU register. */
     SCB_CPACR |= 0xFu << 20;
     __asm__ volatile("dsb\n\tisb" ::: "memory");
+
+#ifdef FLOWCAL_STARTUP_FPSCR
+    /* The FPU mode variant (CMake FLOWCAL_PORT_FPSCR, ports/ci.sh m4f-fz, m7-fz): run
+     * everything with the FPSCR bits FLOWCAL_STARTUP_FPSCR (FPSCR_FZ | FPSCR_DN) set,
+     * as an RTOS port that trades subnormals for speed does. FPDSCR is the FPSCR
+     * every new floating-point context starts from (exception entry, and the thread's
+     * first FP instruction while CONTROL.FPCA = 0), so it is set as well as FPSCR. */
+    FPU_FPDSCR = (FPU_FPDSCR & ~(FPSCR_DN | FPSCR_FZ)) | (uint32_t)(FLOWCAL_STARTUP_FPSCR);
+    {
+        uint32_t fpscr;
+        __asm__ volatile("vmrs %0, fpscr" : "=r"(fpscr));
+        fpscr = (fpscr & ~(FPSCR_DN | FPSCR_FZ)) | (uint32_t)(FLOWCAL_STARTUP_FPSCR);
+        __asm__ volatile("vmsr fpscr, %0" : : "r"(fpscr) : "memory");
+    }
+#endif
 
     src = __data_load__;
     for (dst = __data_start__; dst < __data_end__; ++dst) {

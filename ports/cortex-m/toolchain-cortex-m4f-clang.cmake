@@ -1,0 +1,9 @@
+# toolchain-cortex-m4f-clang.cmake - Cortex-M4 with single-precision FPv4 (hard-float
+# ABI), clang --target=thumbv7em-none-eabihf, linked by arm-none-eabi-gcc with newlib.
+# Default board: QEMU mps2-an386.
+#   cmake -S ports/cortex-m -B build-m4f-clang \
+#         --toolchain "$PWD/ports/cortex-m/toolchain-cortex-m4f-clang.cmake"
+set(FLOWCAL_ARM_CPU cortex-m4f)
+set(FLOWCAL_ARM_CPU_FLAGS "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard")
+set(FLOWCAL_ARM_CLANG_TARGET thumbv7em-none-eabihf)
+include("${CMAKE_CURRENT_LIST_DIR}/arm-clang-common.cmake")
