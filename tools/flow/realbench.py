@@ -114,6 +114,10 @@ class BenchError(Exception):
     pass
 
 
+class NoData(BenchError):
+    """A data set is absent: its groups are skipped (and listed as skipped), the rest run."""
+
+
 def log(msg):
     sys.stderr.write(f"realbench: {msg}\n")
     sys.stderr.flush()
@@ -270,7 +274,7 @@ def tum_items(data, cache, readouts=(0.0, RS_READOUT), calib=DEFAULT_CALIB, step
     index = os.path.join(data, "rgb.txt")
     gt = os.path.join(data, "groundtruth.txt")
     if not (os.path.isfile(index) and os.path.isfile(gt)):
-        raise BenchError(f"TUM data not found (rgb.txt, groundtruth.txt) in {data}; "
+        raise NoData(f"TUM data not found (rgb.txt, groundtruth.txt) in {rel(data)}; "
                          "set FLOWCAL_TUM_DATA")
     seq = E.open_index(index, quiet=True)
     key = sha_files([os.path.join(HERE, "extract_flow.py"), os.path.join(HERE, "tum_truth.py"),
@@ -435,7 +439,8 @@ def oxford_pairs(data):
 
 def oxford_items(data, cache):
     if not os.path.isfile(os.path.join(data, "3D", "house.p3d")):
-        raise BenchError(f"Oxford Model House data not found in {data}; set FLOWCAL_OXFORD_DATA")
+        raise NoData(f"Oxford Model House data not found in {rel(data)}; "
+                     "set FLOWCAL_OXFORD_DATA")
     files = sorted(os.path.join(dp, f) for dp, _, fs in os.walk(data) for f in fs
                    if not f.endswith(".md"))
     key = sha_files(files + [os.path.join(HERE, "tum_truth.py"), os.path.abspath(__file__)],
@@ -731,9 +736,15 @@ SUMMARY_KEYS = (("answered", "answered", "d"),
 def compare_md(old, new):
     L = [f"## Change: {old.get('library', '?')} ({old.get('date', '?')}) → "
          f"{new.get('library', '?')} ({new.get('date', '?')})", ""]
+    for g in old.get("groups", {}):
+        if g not in new["groups"]:
+            L.append(f"**{g}: in the old file, not in the new one** "
+                     f"({new.get('skipped', {}).get(g, 'not run')})")
+            L.append("")
     for g in new["groups"]:
         if g not in old.get("groups", {}):
             L.append(f"{g}: not in the old file")
+            L.append("")
             continue
         go, gn = old["groups"][g], new["groups"][g]
         L.append(f"### {GROUP_TITLES.get(g, g)}")
@@ -793,6 +804,9 @@ def compare_md(old, new):
 
 def main(argv=None):
     global CACHE_DIR
+    import signal
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)   # `realbench.py | head` is fine
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__)
@@ -834,6 +848,14 @@ def main(argv=None):
     t_start = time.perf_counter()
     CACHE_DIR = os.path.abspath(a.cache)
     os.makedirs(CACHE_DIR, exist_ok=True)
+    # one run at a time per cache (the build and the cache files are shared)
+    import fcntl
+    lock = open(os.path.join(CACHE_DIR, "lock"), "w")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        log(f"another realbench run holds {rel(CACHE_DIR)}/lock; waiting")
+        fcntl.flock(lock, fcntl.LOCK_EX)
     wanted = [g.strip() for g in a.groups.split(",") if g.strip()]
     bad = [g for g in wanted if g not in ALL_GROUPS]
     if bad:
@@ -841,14 +863,22 @@ def main(argv=None):
     try:
         exe, built = find_flowcal(a.flowcal, CACHE_DIR)
         t_build = time.perf_counter() - t_start
-        groups, metas = {}, {}
+        groups, metas, skipped = {}, {}, {}
         if "tum" in wanted or "tum-rs" in wanted:
-            it, me = tum_items(a.tum, CACHE_DIR)
-            for g in ("tum", "tum-rs"):
-                if g in wanted:
-                    groups[g], metas[g] = it[g], me[g]
+            try:
+                it, me = tum_items(a.tum, CACHE_DIR)
+                for g in ("tum", "tum-rs"):
+                    if g in wanted:
+                        groups[g], metas[g] = it[g], me[g]
+            except NoData as e:
+                log(f"SKIPPED tum, tum-rs: {e}")
+                skipped.update({g: str(e) for g in ("tum", "tum-rs") if g in wanted})
         if "oxford" in wanted:
-            groups["oxford"], metas["oxford"] = oxford_items(a.oxford, CACHE_DIR)
+            try:
+                groups["oxford"], metas["oxford"] = oxford_items(a.oxford, CACHE_DIR)
+            except NoData as e:
+                log(f"SKIPPED oxford: {e}")
+                skipped["oxford"] = str(e)
         if "synthetic" in wanted or "synthetic-control" in wanted:
             import model_error as M
             params = dict(M.DEFAULTS)
@@ -892,7 +922,7 @@ def main(argv=None):
            "seconds": {"build": round(t_build, 1), "flows": round(t_flows - t_build, 1),
                        "total": round(t_total, 1)},
            "groups": {g: {"title": GROUP_TITLES[g], "meta": metas[g], **res[g]} for g in res},
-           "real_plain_summary": combined}
+           "real_plain_summary": combined, "skipped": skipped}
     doc = _clean(doc)
     if not a.quiet:
         print(f"# realbench: flowcal {doc['library']} vs PoseLib {doc['poselib']} "
@@ -908,6 +938,8 @@ def main(argv=None):
         for m in METHODS:
             print(summary_line("real", m, combined[m]))
         print("(real = tum + oxford: every real flow without rolling-shutter correction)")
+    for g, why in skipped.items():
+        print(f"{g:17s} SKIPPED: {why}")
     print(f"({t_total:.1f} s: build {t_build:.1f} s, flows {t_flows - t_build:.1f} s, "
           f"solves {t_total - t_flows:.1f} s)")
     if a.json:
