@@ -21,7 +21,8 @@ generator makes rigid scenes with exactly those three errors (issue 14):
   displaced by a random vector of 0.5..1.5 x twice the median flow.
 
 Scene: f drawn in `f` px, principal point the image centre plus up to +-10 px, square
-pixels, constant focal length; points uniform in the image at t = 0 with depths uniform
+pixels, constant focal length; `kind` forward: v within `lateral_max` of the optical
+axis (the flow cannot fix f); rest: no motion at all (the flow is tracker noise); points uniform in the image at t = 0 with depths uniform
 in [zmin, zmax] (kept if seen inside the image in both views); the motion: omega and v
 of random directions (the forward component of v in +-`forward`), the rotational share
 of the flow drawn in `rot_share`, then both scaled together to the drawn median flow.
@@ -59,6 +60,8 @@ DEFAULTS = {
     "zmin": 2.0, "zmax": 8.0,
     "forward": 0.5,           # |v_z| / |v| at most this (before normalisation)
     "rot_share": (0.2, 0.8),  # share of the flow from rotation
+    "kind": "general",        # general | forward (|v_xy|/|v| <= lateral_max) | rest (no motion)
+    "lateral_max": 0.03,
 }
 
 
@@ -164,6 +167,14 @@ def scene(seed, **params):
     vd /= np.linalg.norm(vd)
     od = rng.standard_normal(3)
     od /= np.linalg.norm(od)
+    kind = P.get("kind", "general")
+    if kind not in ("general", "forward", "rest"):
+        raise ValueError(f"kind must be general, forward or rest, not {kind!r}")
+    if kind == "forward":   # nearly straight ahead: the flow cannot fix f (no lateral motion)
+        lat = rng.uniform(0, P["lateral_max"])
+        a = math.atan2(vd[1], vd[0])
+        vd = np.array([lat * math.cos(a), lat * math.sin(a), 1.0])
+        vd /= np.linalg.norm(vd)
     # points at t = 0
     n = int(P["n"])
     xy = rng.random((n, 2)) * [w, h]
@@ -176,6 +187,8 @@ def scene(seed, **params):
     v = vd * (1 - share) / ft
     lam = flow / np.median(np.linalg.norm(_first_order_flow(xy, Z, f, pp, omega, v), axis=1))
     omega, v = omega * lam, v * lam
+    if kind == "rest":      # a camera at rest: the flow is tracker noise only
+        omega, v = np.zeros(3), np.zeros(3)
     dt = float(P["dt"])
     p1, z1 = project_rs(X0, f, pp, omega, v, -dt, readout, h)
     p2, z2 = project_rs(X0, f, pp, omega, v, +dt, readout, h)
@@ -193,7 +206,7 @@ def scene(seed, **params):
     if n_out:
         idx = ro.choice(m, n_out, replace=False)
         a = 2 * math.pi * ro.random(n_out)
-        r = 2 * disp * (0.5 + ro.random(n_out))
+        r = 2 * max(disp, 1.0) * (0.5 + ro.random(n_out))
         p2[idx] = p1[idx] + np.c_[r * np.cos(a), r * np.sin(a)]
     return {"seed": seed, "params": P, "f": f, "pp": pp, "omega": omega, "v": v,
             "readout": readout, "flow_px": flow, "disp_px": float(disp), "rot_share": share,
@@ -204,13 +217,15 @@ def scene(seed, **params):
 def truth(sc):
     """What realbench needs of a scene: the truth, in the flow's units (frames)."""
     v, om = np.asarray(sc["v"]), np.asarray(sc["omega"])
+    nv = np.linalg.norm(v)
     return {"f_true": float(sc["f"]), "pp": [float(x) for x in sc["pp"]],
             "omega_true": om.tolist(), "v_true": v.tolist(),
             "readout": float(sc["readout"]), "flow_px": float(sc["flow_px"]),
-            "median_flow_px_frame": float(sc["disp_px"] / (2 * sc["dt"])),
+            "median_flow_px_frame": float(np.median(np.linalg.norm(sc["vel"], axis=1)))
+            if len(sc["vel"]) else 0.0,
             "rotation_deg": float(np.degrees(np.linalg.norm(om) * 2 * sc["dt"])),
-            "lateral": float(np.linalg.norm(v[:2]) / np.linalg.norm(v)),
-            "n_outliers": int(sc["n_outliers"])}
+            "lateral": float(np.linalg.norm(v[:2]) / nv) if nv > 0 else None,
+            "n_outliers": int(sc["n_outliers"]), "kind": sc["params"].get("kind", "general")}
 
 
 def describe(sc):
@@ -222,7 +237,8 @@ def describe(sc):
             f"f = {sc['f']:.3f} px, --pp {sc['pp'][0]:.6f},{sc['pp'][1]:.6f}; "
             f"x, y: midpoints; u, v: px per frame\n"
             f"truth: omega {np.round(t['omega_true'], 6).tolist()} rad/frame, "
-            f"v {np.round(np.asarray(t['v_true']) / np.linalg.norm(t['v_true']), 6).tolist()}")
+            f"v {np.round(np.asarray(t['v_true']) / max(np.linalg.norm(t['v_true']), 1e-300), 6).tolist()}"
+            f" ({t['kind']})")
 
 
 def _range(text):
@@ -244,8 +260,8 @@ def main(argv=None):
     ap.add_argument("--views", help="the two views x1,y1,x2,y2 (one scene)")
     ap.add_argument("--out-dir", help="seedNNN.csv and seedNNN.views.csv per scene")
     for k, v in DEFAULTS.items():
-        ap.add_argument("--" + k.replace("_", "-"), type=_range, default=None,
-                        help=f"default {v}")
+        ap.add_argument("--" + k.replace("_", "-"), type=str if k == "kind" else _range,
+                        default=None, help=f"default {v}")
     a = ap.parse_args(argv)
     params = {k: getattr(a, k) for k in DEFAULTS if getattr(a, k) is not None}
     for k in ("n", "width", "height"):

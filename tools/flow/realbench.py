@@ -30,6 +30,10 @@ Groups (one table each; every method sees the SAME correspondences):
                correlated noise, 2-5 px/frame; white noise and outliers kept): where the
                noise model holds, flowcal's sigma should be calibrated (~68% within 1 sigma),
                so the difference between the two groups is the model error.
+  synthetic-degenerate  10 scenes of nearly straight forward motion (|v_xy|/|v| <= 0.03)
+               and 10 of a camera at rest (correlated 0.1 px + white 0.05 px tracker noise,
+               no motion): f is not determined, so "answered" counts false answers here
+               (the right status is focal_undetermined or another refusal).
 
 Methods:
   default      `flowcal solve --pp CX,CY FLOW.csv` (the library's defaults)
@@ -51,7 +55,7 @@ The flows (CSV x,y,u,v for `flowcal solve`, and the two views x1,y1,x2,y2 for Po
 and their truth are cached in --cache (default build-realbench/ in the repository,
 ignored by git); the cache is rebuilt when extract_flow.py, tum_truth.py, model_error.py,
 this file's extraction code or the data change. With a warm cache a run is the flowcal
-solves only (238 solves: ~3 s on 2 cores; cold, with the build and PoseLib, ~40 s).
+solves only (278 solves: ~4 s on 2 cores; cold, with the build and PoseLib, ~45 s).
 
 Which model error costs what (same scenes, one error switched off at a time):
     realbench.py --groups synthetic --synthetic corr_px=0     # no correlated tracker noise
@@ -103,8 +107,16 @@ GROUP_TITLES = {
                  "rolling shutter, correlated noise)",
     "synthetic-control": "Synthetic control: the same scenes without model error (no rolling "
                          "shutter, no correlated noise, small motion 2-5 px/frame)",
+    "synthetic-degenerate": "Synthetic degenerate: nearly straight forward motion (lateral "
+                            "≤ 0.03) and a camera at rest (tracker noise only): the flow does "
+                            "not fix f, so every answer is a false answer",
 }
-ALL_GROUPS = ("tum", "tum-rs", "oxford", "synthetic", "synthetic-control")
+ALL_GROUPS = ("tum", "tum-rs", "oxford", "synthetic", "synthetic-control",
+              "synthetic-degenerate")
+# the degenerate group: (kind, parameters) of model_error.py, seeds 1..DEGENERATE_COUNT each
+DEGENERATE = (("forward", {"kind": "forward"}),
+              ("rest", {"kind": "rest", "corr_px": 0.1, "white_px": 0.05, "outliers": 0.0}))
+DEGENERATE_COUNT = 10
 # the control group: model_error.py's scenes with the model errors switched off; white
 # noise and outliers kept. Where flowcal's sigma is calibrated, this group shows it.
 CONTROL = {"readout": 0.0, "corr_px": 0.0, "flow_px": [2.0, 5.0]}
@@ -471,26 +483,30 @@ def oxford_items(data, cache):
 
 # ---- synthetic -----------------------------------------------------------------------
 
-def synthetic_items(cache, count, params, name="synthetic"):
+def synthetic_items(cache, count, params, name="synthetic", families=None):
+    """Scenes of model_error.py, seeds 1..count; `families` [(label, overrides)] makes
+    several families of `count` scenes each (ids "label seed")."""
     import model_error as M
+    fam = families or [("seed", {})]
     key = sha_files([os.path.join(HERE, "model_error.py")],
-                    f"synthetic v{EXTRACT_VERSION} {count} {sorted(params.items())}")
+                    f"synthetic v{EXTRACT_VERSION} {count} {sorted(params.items())} {fam}")
     folder = os.path.join(cache, "flows", name)
     m = load_group(folder, key)
     if m:
         return m["items"], m["meta"]
     os.makedirs(folder, exist_ok=True)
     items = []
-    for seed in range(1, count + 1):
-        sc = M.scene(seed, **params)
-        base = os.path.join(folder, f"seed{seed:03d}")
+    for label, over, seed in [(lb, ov, sd) for lb, ov in fam for sd in range(1, count + 1)]:
+        sc = M.scene(seed, **{**params, **over})
+        base = os.path.join(folder, f"{label}{seed:03d}")
         write_xyuv(base + ".csv", sc["mid"], sc["vel"], M.describe(sc))
         write_views(base + ".views.csv", sc["p1"], sc["p2"])
         it = {k: v for k, v in M.truth(sc).items()}
-        it.update(id=f"seed {seed}", csv=base + ".csv", views=base + ".views.csv",
+        it.update(id=f"{label} {seed}", csv=base + ".csv", views=base + ".views.csv",
                   n=int(len(sc["mid"])), time_unit="frame")
         items.append(_clean(it))
-    meta = {"generator": "tools/flow/model_error.py", "params": params, "count": count}
+    meta = {"generator": "tools/flow/model_error.py", "params": params, "count": count,
+            "families": fam}
     save_group(folder, key, items, meta)
     return items, meta
 
@@ -718,7 +734,7 @@ def group_md(name, res, meta=None):
 
 
 def summary_line(g, m, s):
-    return (f"{g:17s} {m:11s} answered {s['answered']:2d}/{s['total']:<2d}  median |f err| "
+    return (f"{g:20s} {m:11s} answered {s['answered']:2d}/{s['total']:<2d}  median |f err| "
             f"{pct(s['median_f_err_answers']):>7s} (answers) {pct(s['median_f_err_all']):>7s} "
             f"(all)  1σ {pct(s['within_1sigma'], '.0f'):>4s}  3σ "
             f"{pct(s['within_3sigma'], '.0f'):>4s}  wrong basin {s['wrong_basin']}")
@@ -879,7 +895,7 @@ def main(argv=None):
             except NoData as e:
                 log(f"SKIPPED oxford: {e}")
                 skipped["oxford"] = str(e)
-        if "synthetic" in wanted or "synthetic-control" in wanted:
+        if any(g.startswith("synthetic") for g in wanted):
             import model_error as M
             params = dict(M.DEFAULTS)
             for kv in a.synthetic:
@@ -897,6 +913,9 @@ def main(argv=None):
             if "synthetic-control" in wanted:
                 groups["synthetic-control"], metas["synthetic-control"] = synthetic_items(
                     CACHE_DIR, a.synthetic_count, {**params, **CONTROL}, "synthetic-control")
+            if "synthetic-degenerate" in wanted:
+                groups["synthetic-degenerate"], metas["synthetic-degenerate"] = synthetic_items(
+                    CACHE_DIR, DEGENERATE_COUNT, params, "synthetic-degenerate", DEGENERATE)
     except BenchError as e:
         log(f"error: {e}")
         return 2
@@ -939,7 +958,7 @@ def main(argv=None):
             print(summary_line("real", m, combined[m]))
         print("(real = tum + oxford: every real flow without rolling-shutter correction)")
     for g, why in skipped.items():
-        print(f"{g:17s} SKIPPED: {why}")
+        print(f"{g:20s} SKIPPED: {why}")
     print(f"({t_total:.1f} s: build {t_build:.1f} s, flows {t_flows - t_build:.1f} s, "
           f"solves {t_total - t_flows:.1f} s)")
     if a.json:

@@ -115,3 +115,13 @@ def test_summary_and_compare():
         m: RB.summarize(rows, m) for m in RB.METHODS}}}}
     text = RB.compare_md(doc, json.loads(json.dumps(doc)))
     assert "No flow changed" in text
+
+
+def test_degenerate_kinds():
+    fw = M.truth(M.scene(4, kind="forward"))
+    assert fw["lateral"] <= 0.03 and fw["v_true"][2] > 0
+    sc = M.scene(4, kind="rest", corr_px=0.1, white_px=0.05, outliers=0)
+    assert not np.any(sc["omega"]) and not np.any(sc["v"])
+    assert 0.02 < M.truth(sc)["median_flow_px_frame"] < 0.5   # tracker noise only
+    with pytest.raises(ValueError):
+        M.scene(1, kind="sideways")
