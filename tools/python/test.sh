@@ -41,7 +41,8 @@ echo "== python: pip install ./tools/python ($("$py" -c 'import sys; print(sys.v
 "$py" -m pip install -q --disable-pip-version-check "$here[test]"
 
 echo "== python: pytest"
-# Run from outside the tree, so `import flowcal` is the installed package.
-cd "${TMPDIR:-/tmp}"
+# Run where no flowcal/ source directory is on sys.path, so `import flowcal` is the
+# installed package (the sources are in src/flowcal).
+cd "$here/tests"
 "$py" -m pytest -q -p no:cacheprovider "$here/tests"
 echo "== python: passed in $(( $(date +%s) - start )) s"

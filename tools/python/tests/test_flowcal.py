@@ -416,3 +416,15 @@ def test_concurrent_solves_agree():
     for a, b in zip(serial, out):
         assert a.status == b.status and a.f == b.f
         assert np.array_equal(a.inliers, b.inliers) and np.array_equal(a.depths, b.depths)
+
+
+def test_results_pickle():
+    """Results and statuses cross process boundaries (multiprocessing evaluations)."""
+    import pickle
+    sc = make_scene(seed=40)
+    r = flowcal.solve(sc.points, sc.flows, sc.pp)
+    r2 = pickle.loads(pickle.dumps(r))
+    assert r2.status is flowcal.Status.OK and r2.f == r.f
+    assert np.array_equal(r2.depths, r.depths) and np.array_equal(r2.inliers, r.inliers)
+    bad = pickle.loads(pickle.dumps(flowcal.solve(sc.points[:3], sc.flows[:3], sc.pp)))
+    assert bad.status is flowcal.Status.TOO_FEW_POINTS and bad.inliers is None
