@@ -16,13 +16,19 @@ Groups (one table each; every method sees the SAME correspondences):
                truth of run_tum.window_truth (the flow's own three-point derivative of the
                mocap poses).
   tum-rs       the same flows referred to the mid-row instant of a 20 ms rolling-shutter
-               readout (extract_flow.rolling_shutter_correct, as run_tum.py does).
+               readout (extract_flow.rolling_shutter_correct, as run_tum.py does); PoseLib
+               gets the two views corrected the same way (rs_correct_views).
   oxford       Oxford VGG "Model House" (../shared/data/oxford-house, or
                $FLOWCAL_OXFORD_DATA): the 9 pairs of consecutive views; the corners matched
-               in both views, mapped to one common camera per pair (see oxford_pairs),
-               midpoint positions and the difference as velocity (px per view step); truth
-               from the given cameras. Large motion (16-45 px/step, 8-13 deg of rotation):
-               the differential model does not hold here, a model-error case.
+               in both views, midpoint positions and the difference as velocity (px per
+               view step); truth from the given cameras. The given K drift from view to
+               view (f 669 -> 616 px, skew and principal point moving in views 6-9), so
+               each pair's corners are mapped to one camera K_c (x' = K_c K_i^-1 x; f the
+               mean of the two views' fx, fy, square pixels, the mean principal point):
+               then one f and one principal point hold exactly for both views, and the
+               truth check (flow predicted from the cameras and the 3D points) holds to
+               0.3-1.4 px. Large motion (15-76 px/step after the mapping, 8-13 deg of
+               rotation): the differential model does not hold here, a model-error case.
   synthetic    tools/flow/model_error.py: rigid scenes seen in two discrete views at +-dt
                with large motion, a rolling shutter and spatially correlated tracker noise
                (40 scenes, seeds 1..40; --synthetic KEY=VALUE changes a parameter).
@@ -67,7 +73,9 @@ is the time when its answer was computed, before caching.)
 
 The flowcal binary: --flowcal PATH, else $FLOWCAL_BIN, else this repository's tree built
 with CMake into CACHE/flowcal-build (target flowcal_cli; incremental, so every run
-measures the current source). Exit status: 0, or 2 on a build or data error.
+measures the current source). Exit status: 0, or 2 on a build error or a flow-building
+error; a data set that is absent only skips its groups (said in the output, the JSON's
+"skipped" and --compare).
 """
 
 from __future__ import annotations
