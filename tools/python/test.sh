@@ -7,7 +7,8 @@
 # The environment: $FLOWCAL_PY when set (a virtual environment's directory, or a Python
 # interpreter to use as it is), else one created (and reused on the next run) in
 # ${FLOWCAL_CHECK_DIR:-<repo>/build-check}/python-venv with ${PYTHON:-python3}.
-# Needs a C compiler, CMake >= 3.25 (pip fetches one when the system has none) and
+# Needs a C compiler, CMake >= 3.25 (pip fetches one when the system has none), the
+# Python headers (Debian: python3-dev, python3-venv for the system Python) and
 # access to PyPI (scikit-build-core, numpy, pytest).
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
