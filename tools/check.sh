@@ -1,12 +1,38 @@
 #!/bin/sh
 # check.sh - install what the tests need (Debian), then build and test flowcal every
-# way CI does: gcc and clang, float and double, the sanitizers, the installed package
-# and the README's example. This is the README's test command and what .ci/run runs.
+# way CI does: the README's first command as a new user meets it (no CMocka), gcc and
+# clang, float and double, the sanitizers, the installed package and the README's
+# example. This is the README's test command and what .ci/run runs.
+#
+# Every section prints its time ("-- NAME: N s") and the run ends with the list (also
+# in $FLOWCAL_CHECK_DIR/times.txt). Environment:
+#   FLOWCAL_CHECK_DIR      build directories (default build-check/ in the repository)
+#   FLOWCAL_FUZZ_SECONDS   seconds per fuzz target (default 60)
+#   FLOWCAL_TUM_DATA       the TUM fr1/desk frames (default ../shared/data/tum-fr1-desk
+#                          beside the repository; absent: the real-data step says so)
 set -eu
 cd "$(dirname "$0")/.."
 root=$(pwd)
 out=${FLOWCAL_CHECK_DIR:-$root/build-check}
 jobs=$(nproc 2>/dev/null || echo 2)
+mkdir -p "$out"
+: > "$out/times.txt"
+
+# section NAME: ends the running section (prints and records its time), starts NAME.
+# An empty NAME only ends the running one.
+t_all=$(date +%s)
+t_sec=$t_all
+sec=""
+section() {
+    t_now=$(date +%s)
+    if [ -n "$sec" ]; then
+        echo "-- $sec: $((t_now - t_sec)) s"
+        printf '%6d s  %s\n' "$((t_now - t_sec))" "$sec" >> "$out/times.txt"
+    fi
+    sec=$1
+    t_sec=$t_now
+    if [ -n "$sec" ]; then echo "== $sec"; fi
+}
 
 need=""
 for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev liblapacke-dev pkg-config lcov \
@@ -14,66 +40,145 @@ for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev liblapacke-dev pkg-co
     dpkg -s "$pkg" >/dev/null 2>&1 || need="$need $pkg"
 done
 if [ -n "$need" ]; then
-    echo "== installing:$need"
+    section "installing:$need"
     sudo_=""
     [ "$(id -u)" -eq 0 ] || sudo_=sudo
     $sudo_ apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -qq $need >/dev/null
 fi
 
-run_config() { # name, cmake args...
+# ---- the README's first command, as a new user meets it ----------------------------
+# CMocka hidden: CMAKE_DISABLE_FIND_PACKAGE_cmocka makes find_package(cmocka) fail, and
+# the top-level CMakeLists.txt then skips its fallback search for the bare header and
+# library too. Proved below: the skip message appears, no test is registered, no test
+# program is built, and asking for the tests explicitly is an error.
+section "first command without CMocka (top level and add_subdirectory)"
+nocmocka=-DCMAKE_DISABLE_FIND_PACKAGE_cmocka=ON
+rm -rf "$out/first"
+cmake -S "$root" -B "$out/first" $nocmocka > "$out/first.log" 2>&1 ||
+    { cat "$out/first.log"; exit 1; }
+grep -- '-- flowcal: tests skipped, CMocka not found' "$out/first.log" ||
+    { echo "FAIL: no skip message without CMocka"; cat "$out/first.log"; exit 1; }
+cmake --build "$out/first" -j "$jobs" >/dev/null
+ctest --test-dir "$out/first" -N | grep -q '^Total Tests: 0$' ||
+    { echo "FAIL: tests registered without CMocka"; exit 1; }
+if [ -e "$out/first/tests" ]; then echo "FAIL: tests/ configured without CMocka"; exit 1; fi
+"$out/first/tools/flowcal" demo
+for ask in -DBUILD_TESTING=ON -DFLOWCAL_BUILD_TESTS=ON; do
+    rm -rf "$out/first-ask"
+    if cmake -S "$root" -B "$out/first-ask" $nocmocka "$ask" > "$out/first-ask.log" 2>&1 ||
+        ! grep -q 'but CMocka' "$out/first-ask.log"; then
+        echo "FAIL: $ask without CMocka did not stop with the CMocka message"
+        cat "$out/first-ask.log"
+        exit 1
+    fi
+    echo "$ask without CMocka: configure error, as it should be"
+done
+rm -rf "$out/first-ask" "$out/first-ask.log"
+# The README's example in a project that adds flowcal with add_subdirectory (as
+# FetchContent does) and has tests of its own: flowcal adds none and looks for no CMocka.
+awk '/<!-- example:begin -->/{f=1; next} /<!-- example:end -->/{f=0} f' README.md |
+    sed '/^```/d' > "$out/example.c"
+rm -rf "$out/subproject"
+cmake -S "$root/tests/consumer" -B "$out/subproject" -DFLOWCAL_SOURCE_DIR="$root" \
+    -DEXAMPLE_SOURCE="$out/example.c" $nocmocka > "$out/subproject.log" 2>&1 ||
+    { cat "$out/subproject.log"; exit 1; }
+cmake --build "$out/subproject" -j "$jobs" >/dev/null
+ctest --test-dir "$out/subproject" -N | grep -q '^Total Tests: 1$' ||
+    { echo "FAIL: a subproject flowcal added tests"; ctest --test-dir "$out/subproject" -N;
+      exit 1; }
+ctest --test-dir "$out/subproject" --output-on-failure -V > "$out/subproject.log" 2>&1 ||
+    { cat "$out/subproject.log"; exit 1; }
+grep -E '^1: (f|omega|v_dir) ' "$out/subproject.log"
+
+# ---- the suite, per configuration --------------------------------------------------
+# configure NAME CMAKE-ARGS...; then build_all NAME...: builds them all at once (the
+# oracle's one C++ file compiles for minutes and would leave a core idle), then
+# test_all NAME...: runs each one's tests.
+configure() {
     name=$1
     shift
-    echo "== $name"
-    cmake -S "$root" -B "$out/$name" -DCMAKE_BUILD_TYPE=RelWithDebInfo "$@" >/dev/null
-    cmake --build "$out/$name" -j "$jobs" >/dev/null
-    ctest --test-dir "$out/$name" --output-on-failure -j "$jobs"
+    cmake -S "$root" -B "$out/$name" -DCMAKE_BUILD_TYPE=RelWithDebInfo "$@" \
+        > "$out/$name.configure.log" 2>&1 || { cat "$out/$name.configure.log"; exit 1; }
+}
+build_all() {
+    pids=""
+    for name in "$@"; do
+        cmake --build "$out/$name" -j "$jobs" > "$out/$name.build.log" 2>&1 &
+        pids="$pids $!"
+    done
+    bad=0
+    for p in $pids; do wait "$p" || bad=1; done
+    if [ $bad -ne 0 ]; then
+        for name in "$@"; do tail -n 30 "$out/$name.build.log"; done
+        exit 1
+    fi
+}
+test_all() {
+    for name in "$@"; do
+        echo "-- ctest $name"
+        ctest --test-dir "$out/$name" --output-on-failure -j "$jobs"
+    done
 }
 
-for cc in gcc clang; do
-    for real in double float; do
-        CC=$cc CXX=$( [ $cc = gcc ] && echo g++ || echo clang++ ) \
-            run_config "$cc-$real" -DFLOWCAL_REAL=$real
-    done
-done
-
-# The LAPACKE eigen-solver backend: the whole suite again, oracle included.
+# gcc, both real types, with the Eigen oracle; the same with the LAPACKE eigen-solver
+# backend (the whole suite again, oracle included).
+section "gcc double + float, gcc + LAPACKE double + float (with the oracle)"
 for real in double float; do
-    CC=gcc CXX=g++ run_config "lapacke-$real" -DFLOWCAL_REAL=$real \
+    CC=gcc CXX=g++ configure "gcc-$real" -DFLOWCAL_REAL=$real
+    CC=gcc CXX=g++ configure "lapacke-$real" -DFLOWCAL_REAL=$real \
         -DFLOWCAL_EIGENSOLVER=lapacke
 done
+build_all gcc-double gcc-float lapacke-double lapacke-float
+test_all gcc-double gcc-float lapacke-double lapacke-float
 
-# The Eigen oracle's per-kernel lines (it ran above; this shows its figures).
+# clang, both real types, under AddressSanitizer + UndefinedBehaviorSanitizer (no
+# recovery): one build gives clang's warnings and code and the sanitizers (a plain clang
+# build and a gcc sanitizer build were each a full suite more, for nothing that these
+# do not catch). No oracle: it checks the kernels' arithmetic, which the gcc builds
+# above cover, and it is the slowest thing to compile.
+section "clang + ASan/UBSan double + float"
+san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+for real in double float; do
+    CC=clang CXX=clang++ configure "clang-asan-$real" -DFLOWCAL_REAL=$real \
+        -DFLOWCAL_ORACLE=OFF -DCMAKE_C_FLAGS="$san" -DCMAKE_EXE_LINKER_FLAGS="$san"
+done
+build_all clang-asan-double clang-asan-float
+test_all clang-asan-double clang-asan-float
+
+# The Eigen oracle's per-kernel lines, from the runs above (ctest keeps their output).
+section "oracle figures"
 for cfg in gcc-double gcc-float lapacke-double lapacke-float; do
-    echo "== oracle ($cfg)"
-    ctest --test-dir "$out/$cfg" -L oracle -V | grep -E ': oracle |: [0-9]+ passed'
+    echo "-- oracle ($cfg)"
+    grep -E '^oracle [a-z0-9_]+: |^[0-9]+ passed, [0-9]+ failed in ' \
+        "$out/$cfg/Testing/Temporary/LastTest.log" || {
+        echo "FAIL: no oracle output in $cfg"
+        exit 1
+    }
 done
 
 # Static analysis (cppcheck with the MISRA addon as information, clang-tidy, exported
 # symbols) and a bounded fuzz run of every target.
-echo "== static analysis"
-sh "$root/tools/static_analysis.sh"
-echo "== fuzz"
-sh "$root/tools/fuzz.sh" "${FLOWCAL_FUZZ_SECONDS:-60}"
+section "static analysis"
+FLOWCAL_SA_DIR="$out/sa" sh "$root/tools/static_analysis.sh"
+section "fuzz"
+FUZZ_BUILD="$out/fuzz" sh "$root/tools/fuzz.sh" "${FLOWCAL_FUZZ_SECONDS:-60}"
 
-# AddressSanitizer + UndefinedBehaviorSanitizer, no recovery.
-san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
-for real in double float; do
-    CC=gcc CXX=g++ run_config "asan-$real" -DFLOWCAL_REAL=$real \
-        -DCMAKE_C_FLAGS="$san" -DCMAKE_CXX_FLAGS="$san" \
-        -DCMAKE_EXE_LINKER_FLAGS="$san"
-done
-
-# valgrind memcheck over every unit test (gcc, double).
-echo "== valgrind memcheck"
-for t in "$out"/gcc-double/tests/test_*; do
-    valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=all \
-        "$t" >/dev/null 2>"$out/memcheck.log" || { cat "$out/memcheck.log"; exit 1; }
-    echo "memcheck clean: $(basename "$t")"
-done
+# valgrind memcheck over every unit test (gcc, double), $jobs at a time: it finds reads
+# of uninitialised memory, which the sanitizers above do not.
+section "valgrind memcheck"
+ls "$out"/gcc-double/tests/test_* | xargs -P "$jobs" -n 1 sh -c '
+    if valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=all \
+            "$0" >/dev/null 2>"$0.memcheck.log"; then
+        echo "memcheck clean: $(basename "$0")"
+    else
+        cat "$0.memcheck.log"
+        echo "memcheck FAILED: $(basename "$0")"
+        exit 255
+    fi'
 
 # Coverage of src/ by the whole suite (gcov + lcov), printed per file.
-echo "== coverage"
+section "coverage"
 CC=gcc CXX=g++ cmake -S "$root" -B "$out/coverage" -DCMAKE_BUILD_TYPE=Debug \
     -DCMAKE_C_FLAGS="--coverage -O0" -DCMAKE_EXE_LINKER_FLAGS=--coverage \
     -DFLOWCAL_ORACLE=OFF >/dev/null
@@ -86,16 +191,12 @@ lcov --quiet --extract "$out/coverage/all.info" "$root/src/*" --rc lcov_branch_c
     --output-file "$out/coverage/src.info"
 lcov --list "$out/coverage/src.info" --rc lcov_branch_coverage=1 | sed -n '3,$p'
 
-# The built-in example runs (the README's first command).
-"$out/gcc-double/tools/flowcal" demo
-
 # Install, then build the README's example against the package: find_package and
 # pkg-config.
-echo "== install + consumer"
+section "install + consumer"
 prefix="$out/prefix"
+rm -rf "$prefix"
 cmake --install "$out/gcc-double" --prefix "$prefix" >/dev/null
-awk '/<!-- example:begin -->/{f=1; next} /<!-- example:end -->/{f=0} f' README.md |
-    sed '/^```/d' > "$out/example.c"
 cmake -S "$root/tests/consumer" -B "$out/consumer" -DCMAKE_PREFIX_PATH="$prefix" \
     -DEXAMPLE_SOURCE="$out/example.c" >/dev/null
 cmake --build "$out/consumer" >/dev/null
@@ -105,16 +206,48 @@ PKG_CONFIG_PATH="$prefix/lib/pkgconfig" cc -std=c99 -Wall -Werror "$out/example.
     -o "$out/example-pc"
 "$out/example-pc"
 
-# The real-sequence regression (TUM fr1/desk in ../shared; skips when absent).
-if command -v python3 >/dev/null 2>&1 && [ -f "$root/tools/flow/requirements.txt" ]; then
-    echo "== real data (TUM fr1/desk)"
+# The real-sequence regression (TUM fr1/desk; tests/real/test_tum.py finds the frames
+# at $FLOWCAL_TUM_DATA, default ../shared/data/tum-fr1-desk beside the repository, and
+# skips the whole module without them, which pytest reports as exit 5). Without the
+# data this step says so in one line; with them it runs the test, and also checks the
+# first case by pointing the test at an empty folder.
+section "real data (TUM fr1/desk)"
+tum=${FLOWCAL_TUM_DATA:-$root/../shared/data/tum-fr1-desk}
+real_absent() { # DIR: the test must skip cleanly, with its reason, when DIR has no data
+    if ! python3 -c 'import pytest' >/dev/null 2>&1; then
+        echo "real data: skipped, no TUM data at $1 (and no pytest to run the test)"
+        return 0
+    fi
+    rc=0
+    FLOWCAL_TUM_DATA="$1" python3 -m pytest "$root/tests/real" -q -rs -p no:cacheprovider \
+        > "$out/real-absent.log" 2>&1 || rc=$?
+    line=$(sed -n 's/^SKIPPED \[[0-9]*\] [^ ]* //p' "$out/real-absent.log")
+    if [ $rc -ne 5 ] || ! echo "$line" | grep -q '^TUM data not present'; then
+        echo "FAIL: tests/real without data: exit $rc, expected 5 with a skip"
+        cat "$out/real-absent.log"
+        exit 1
+    fi
+    echo "real data: skipped, $line"
+}
+if ! command -v python3 >/dev/null 2>&1; then
+    echo "real data: skipped, no python3"
+elif [ -f "$tum/groundtruth.txt" ]; then
     python3 -m pip install -q -r "$root/tools/flow/requirements.txt"
-    FLOWCAL_BIN="$out/gcc-double/tools/flowcal" python3 -m pytest "$root/tests/real" -q
+    FLOWCAL_TUM_DATA="$tum" FLOWCAL_BIN="$out/gcc-double/tools/flowcal" \
+        python3 -m pytest "$root/tests/real" -q
+    mkdir -p "$out/no-data"
+    real_absent "$out/no-data"
+else
+    real_absent "$tum"
 fi
 
-# Cortex-M under QEMU, when the port's script is present.
+# Cortex-M and RISC-V under QEMU, when the port's script is present.
 if [ -x "$root/ports/ci.sh" ]; then
-    echo "== ports"
-    "$root/ports/ci.sh"
+    section "ports (QEMU)"
+    FLOWCAL_PORT_BUILD="$out/port" "$root/ports/ci.sh"
 fi
+section ""
+echo "== times"
+cat "$out/times.txt"
+echo "total: $(( $(date +%s) - t_all )) s on $jobs cores"
 echo "== all checks passed"
