@@ -782,15 +782,17 @@ def compare_md(old, new):
             cells = []
             for k, _, kind in SUMMARY_KEYS:
                 a, b = so.get(k), sn.get(k)
-                if kind == "ms":
-                    txt = f"{num(a, '.0f')} → {num(b, '.0f')}"
+                if kind == "ms":   # PoseLib's is from its cache: no change to show
+                    txt = num(b, ".0f") if m == "poselib" else f"{num(a, '.0f')} → {num(b, '.0f')}"
                     cells.append(txt)
                     continue
                 if kind == "d":
-                    txt = f"{a} → {b}" if a != b else f"{b}"
+                    same = a == b
+                    txt = f"{b}" if same else f"{a} → {b}"
                 else:
-                    txt = f"{pct(a)} → {pct(b)}" if a != b else pct(b)
-                if a is not None and b is not None and a != b:
+                    same = pct(a) == pct(b)
+                    txt = pct(b) if same else f"{pct(a)} → {pct(b)}"
+                if a is not None and b is not None and not same:
                     d = b - a
                     txt += f" ({'+' if d > 0 else ''}{d * (100 if kind == '%' else 1):.1f})"
                 cells.append(txt)
