@@ -794,7 +794,7 @@ def compare_md(old, new):
                     txt = pct(b) if same else f"{pct(a)} → {pct(b)}"
                 if a is not None and b is not None and not same:
                     d = b - a
-                    txt += f" ({'+' if d > 0 else ''}{d * (100 if kind == '%' else 1):.1f})"
+                    txt += f" ({d:+d})" if kind == "d" else f" ({100 * d:+.1f})"
                 cells.append(txt)
             L.append(f"| {m} | " + " | ".join(cells) + " |")
         L.append("")
