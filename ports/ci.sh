@@ -8,6 +8,15 @@
 #            ("same answers everywhere"; currently bit-identical)
 #   rv32     RV32IMAFC (ilp32f), FLOWCAL_REAL=float, ports/riscv: library built and
 #            sized, no software float in it, test_stages + test_pipeline on QEMU virt
+# Opt-in configs (FLOWCAL_PORT_CONFIGS; tools/ftz.sh and tools/check.sh use them):
+#   m4f-fz, m7-fz    the same tests with FPSCR.FZ = 1 and DN = 1 set by the startup
+#                    code (FLOWCAL_PORT_FPSCR="FZ;DN"; test fpu_mode proves it)
+#   m4f-clang, m7-clang   built by clang --target=thumbv7em-none-eabihf (toolchain
+#                    files *-clang.cmake; arm-none-eabi-gcc links newlib)
+#   ...-Os, -O2, -O3 the optimisation of library and tests (default -O2 -g), e.g.
+#                    m4f-clang-Os, m7-O3, m4f-clang-fz-O3
+#   compare-clang    compare.sh with the boards built by clang at -Os, -O2 and -O3
+#                    against the gcc -O2 host (float and double pairs)
 # For m4f and m7: configure ports/cortex-m (standalone CMake project) with its
 # toolchain file, build (library with -Werror), run the CTest tests (test_stages,
 # test_pipeline, stack_measure and icount_solve under QEMU; no_soft_double checks the
@@ -58,9 +67,12 @@ if wants rv32 || wants compare; then
     have_picolibc_rv || need="$need picolibc-riscv64-unknown-elf"
     command -v qemu-system-riscv32 >/dev/null 2>&1 || need="$need qemu-system-misc"
 fi
-if wants compare; then
+if wants compare || wants compare-clang; then
     command -v gcc >/dev/null 2>&1 || need="$need gcc"
 fi
+case " $configs " in
+    *clang*) command -v clang >/dev/null 2>&1 || need="$need clang" ;;
+esac
 command -v arm-none-eabi-gcc >/dev/null 2>&1 || need="$need gcc-arm-none-eabi"
 have_newlib || need="$need libnewlib-arm-none-eabi"
 command -v qemu-system-arm >/dev/null 2>&1 || need="$need qemu-system-arm"
@@ -161,21 +173,67 @@ $status  compare (host gcc vs mps2-an386 float, mps2-an500 double, rv32 float): 
 $status  rv32 (float, qemu-system-riscv32 virt): $what"
             continue
             ;;
-        m4f) toolchain=toolchain-cortex-m4f.cmake real=float board=mps2-an386 ;;
-        m7) toolchain=toolchain-cortex-m7.cmake real=double board=mps2-an500 ;;
+        compare-clang)
+            # clang-built boards against the gcc host at -Os, -O2, -O3
+            dir="$build_base-compare-clang"
+            say "=== compare-clang: host gcc -O2 vs boards built by clang -Os/-O2/-O3"
+            rm -rf "$dir"
+            t0=$(now)
+            rc=0 what=""
+            for o in -Os -O2 -O3; do
+                FLOWCAL_COMPARE_BUILD="$dir$o" FLOWCAL_COMPARE_TARGET_CC=clang \
+                    FLOWCAL_COMPARE_TARGET_CFLAGS="$o -ffp-contract=off" \
+                    FLOWCAL_COMPARE_PAIRS="float double" "$here/compare.sh" || rc=1
+            done
+            secs=$(elapsed "$t0" "$(now)")
+            if [ $rc -eq 0 ]; then status=PASS; else status=FAIL failed=1; fi
+            summary="$summary
+$status  compare-clang (host gcc -O2 vs clang -Os/-O2/-O3 mps2-an386 float, mps2-an500 double): rc $rc, ${secs}s"
+            continue
+            ;;
+        m4f | m4f-* | m7 | m7-*) ;;
         *)
-            say "unknown config '$cfg' (m4f, m7, compare, rv32)"
+            say "unknown config '$cfg' (m4f, m7, compare, rv32; m4f/m7 with -clang, -fz, -Os/-O2/-O3; compare-clang)"
             exit 2
             ;;
     esac
+    # m4f or m7, then any of -clang (clang --target=thumbv7em-none-eabihf, linked by
+    # arm-none-eabi-gcc), -fz (startup sets FPSCR.FZ and DN), -Os/-O2/-O3 (the
+    # library's and tests' optimisation; default RelWithDebInfo = -O2 -g)
+    suffix="" extra="" cc_name=gcc opt=""
+    case $cfg in m4f*) real=float board=mps2-an386 cpu=m4f ;; *) real=double board=mps2-an500 cpu=m7 ;; esac
+    rest=${cfg#"$cpu"}
+    bad=""
+    while [ -n "$rest" ]; do
+        part=${rest#-}; part=${part%%-*}; rest=${rest#-"$part"}
+        case $part in
+            clang) suffix="-clang" cc_name=clang ;;
+            fz) extra="-DFLOWCAL_PORT_FPSCR=FZ;DN" ;;
+            Os | O2 | O3) opt="-$part" ;;
+            *) bad="$part"; break ;;
+        esac
+    done
+    if [ -n "$bad" ]; then
+        say "unknown part '$bad' of config '$cfg' (clang, fz, Os, O2, O3)"
+        exit 2
+    fi
+    if [ "$cc_name" = clang ] && ! command -v clang >/dev/null 2>&1; then
+        summary="$summary
+FAIL  $cfg: no clang (apt-get install clang)"
+        failed=1
+        continue
+    fi
+    toolchain="toolchain-cortex-$cpu$suffix.cmake"
     dir="$build_base-$cfg"
     log="$dir/ci-build.log"
     say "=== $cfg: FLOWCAL_REAL=$real on $board, build dir $dir"
     rm -rf "$dir" && mkdir -p "$dir" || exit 1
     status=PASS
     what=""
-    if ! cmake -S "$port" -B "$dir" --toolchain "$port/$toolchain" \
-            -DFLOWCAL_REAL="$real" -DFLOWCAL_BOARD="$board" >"$log" 2>&1; then
+    set -- -DFLOWCAL_REAL="$real" -DFLOWCAL_BOARD="$board"
+    [ -z "$extra" ] || set -- "$@" "$extra"
+    [ -z "$opt" ] || set -- "$@" -DCMAKE_C_FLAGS_RELWITHDEBINFO="$opt -g -DNDEBUG"
+    if ! cmake -S "$port" -B "$dir" --toolchain "$port/$toolchain" "$@" >"$log" 2>&1; then
         status=FAIL what="configure"
         cat "$log"
     elif ! cmake --build "$dir" -j "$jobs" >>"$log" 2>&1; then
@@ -199,7 +257,7 @@ $status  rv32 (float, qemu-system-riscv32 virt): $what"
     fi
     [ $status = PASS ] || failed=1
     summary="$summary
-$status  $cfg ($real, $board): $what"
+$status  $cfg ($real, $board, $cc_name${opt:+ $opt}${extra:+, FPSCR.FZ+DN}): $what"
 done
 
 echo

@@ -16,6 +16,9 @@
 #   FLOWCAL_COMPARE_CFLAGS="-O2 -ffp-contract=fast" ports/compare.sh   # experiment
 #   FLOWCAL_COMPARE_DEFS="-DDUMP_QUANT_BITS=0" ports/compare.sh        # raw inputs
 #   FLOWCAL_COMPARE_PAIRS="float" ports/compare.sh        # some pairs: float double rv32
+#   FLOWCAL_COMPARE_TARGET_CC=clang FLOWCAL_COMPARE_TARGET_CFLAGS="-O3 -ffp-contract=off" \
+#       ports/compare.sh     # boards built by clang --target=thumbv7em-none-eabihf
+#                            # (arm-none-eabi-gcc links newlib), host still gcc -O2
 #
 # Compiler flags (the same for host and target, library and program, all C99):
 # -O2 -ffp-contract=off. GCC already defaults to -ffp-contract=off in ISO C mode
@@ -53,6 +56,8 @@ cm="$here/cortex-m"
 out=${FLOWCAL_COMPARE_BUILD:-$repo/build-port-compare}
 cflags=${FLOWCAL_COMPARE_CFLAGS:--O2 -ffp-contract=off}
 defs=${FLOWCAL_COMPARE_DEFS:-}
+tcc=${FLOWCAL_COMPARE_TARGET_CC:-arm-none-eabi-gcc}
+tcflags=${FLOWCAL_COMPARE_TARGET_CFLAGS:-$cflags}
 if [ -z "${FLOWCAL_COMPARE_PAIRS:-}" ]; then
     pairs="float double"
     if command -v riscv64-unknown-elf-gcc >/dev/null 2>&1 &&
@@ -78,10 +83,40 @@ build_host() {
     # shellcheck disable=SC2086
     ${CC:-gcc} -std=c99 $cflags $warn $defs -DFLOWCAL_REAL_$1=1 $inc $srcs -lm -o "$2"
 }
+# newlib-nano's include directories as arm-none-eabi-gcc searches them, without gcc's
+# own (for clang, which brings its own stddef.h, float.h, ...): -isystem flags
+newlib_includes() {
+    # shellcheck disable=SC2086
+    arm-none-eabi-gcc $1 --specs=nano.specs -xc -E -v - </dev/null 2>&1 >/dev/null |
+        sed -n '/search starts here:/,/End of search list/p' |
+        grep '^ /' | grep -v '/lib/gcc/[^/]*/[^/]*/include' | sed 's/^ /-isystem /'
+}
+
 # build_board CPUFLAGS BOARD REAL OUT
 build_board() {
+    case $tcc in
+        *clang*)
+            # clang compiles (flags as ports/cortex-m/arm-clang-common.cmake: short
+            # enums as newlib's ABI), arm-none-eabi-gcc links
+            objs="" odir="$4.obj"
+            mkdir -p "$odir" && rm -f "$odir"/*.o
+            # shellcheck disable=SC2086
+            for s in "$cm/startup.c" $srcs; do
+                o="$odir/$(basename "$s" .c).o"
+                "$tcc" --target=thumbv7em-none-eabihf $1 -fshort-enums $(newlib_includes "$1") \
+                    -std=c99 $tcflags $warn $defs -ffunction-sections -fdata-sections \
+                    -DFLOWCAL_REAL_$3=1 $inc -I"$cm" -c "$s" -o "$o" || return 1
+                objs="$objs $o"
+            done
+            # shellcheck disable=SC2086
+            arm-none-eabi-gcc $1 --specs=nano.specs $objs -o "$4" --specs=rdimon.specs \
+                -u _printf_float -nostartfiles -L"$cm" -T"$cm/$2.ld" -Wl,--gc-sections \
+                -Wl,-z,noexecstack -lm
+            return
+            ;;
+    esac
     # shellcheck disable=SC2086
-    arm-none-eabi-gcc $1 --specs=nano.specs -std=c99 $cflags $warn $defs \
+    "$tcc" $1 --specs=nano.specs -std=c99 $tcflags $warn $defs \
         -ffunction-sections -fdata-sections -DFLOWCAL_REAL_$3=1 $inc -I"$cm" \
         "$cm/startup.c" $srcs -o "$4" --specs=rdimon.specs -u _printf_float \
         -nostartfiles -L"$cm" -T"$cm/$2.ld" -Wl,--gc-sections -lm
@@ -92,7 +127,7 @@ build_board() {
 build_rv32() {
     # shellcheck disable=SC2086
     riscv64-unknown-elf-gcc -march=rv32imafc -mabi=ilp32f -mcmodel=medany \
-        --specs=picolibc.specs -std=c99 $cflags $warn $defs -ffunction-sections \
+        --specs=picolibc.specs -std=c99 $tcflags $warn $defs -ffunction-sections \
         -fdata-sections -DFLOWCAL_REAL_$1=1 $inc $srcs -o "$2" --oslib=semihost \
         --crt0=semihost -Wl,--defsym=__flash=0x80000000 -Wl,--defsym=__flash_size=0x400000 \
         -Wl,--defsym=__ram=0x80400000 -Wl,--defsym=__ram_size=0x400000 \
@@ -185,7 +220,7 @@ for real in $pairs; do
     esac
     h="$out/results-host-$(echo "$R" | tr 'A-Z' 'a-z')"
     t="$out/results-$cfg-$(echo "$R" | tr 'A-Z' 'a-z')"
-    say "=== $real: host ($(${CC:-gcc} -dumpfullversion 2>/dev/null || echo ?), $(uname -m)) vs $board; flags: $cflags $defs"
+    say "=== $real: host ($(${CC:-gcc} -dumpfullversion 2>/dev/null || echo ?), $(uname -m)) vs $board; flags: $cflags $defs; target $tcc: $tcflags"
     if ! build_host "$R" "$h"; then say "host build failed"; exit 2; fi
     if ! "$h" >"$h.txt"; then say "host run failed"; exit 2; fi
     if [ "$cfg" = rv32 ]; then
