@@ -23,6 +23,21 @@ mkdir -p "$out"
 t_all=$(date +%s)
 t_sec=$t_all
 sec=""
+# On any exit the times so far are printed, and a failure names its section.
+finish() {
+    rc=$?
+    failed_in=$sec
+    section ""
+    echo "== times"
+    cat "$out/times.txt"
+    echo "total: $(( $(date +%s) - t_all )) s on $jobs cores"
+    if [ "$rc" -eq 0 ]; then
+        echo "== all checks passed"
+    else
+        echo "== FAILED (exit $rc) in: $failed_in"
+    fi
+}
+trap finish EXIT
 section() {
     t_now=$(date +%s)
     if [ -n "$sec" ]; then
@@ -168,9 +183,10 @@ FUZZ_BUILD="$out/fuzz" sh "$root/tools/fuzz.sh" "${FLOWCAL_FUZZ_SECONDS:-60}"
 # of uninitialised memory, which the sanitizers above do not.
 section "valgrind memcheck"
 ls "$out"/gcc-double/tests/test_* | xargs -P "$jobs" -n 1 sh -c '
+    t0=$(date +%s)
     if valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=all \
             "$0" >/dev/null 2>"$0.memcheck.log"; then
-        echo "memcheck clean: $(basename "$0")"
+        echo "memcheck clean: $(basename "$0") ($(( $(date +%s) - t0 )) s)"
     else
         cat "$0.memcheck.log"
         echo "memcheck FAILED: $(basename "$0")"
@@ -246,8 +262,3 @@ if [ -x "$root/ports/ci.sh" ]; then
     section "ports (QEMU)"
     FLOWCAL_PORT_BUILD="$out/port" "$root/ports/ci.sh"
 fi
-section ""
-echo "== times"
-cat "$out/times.txt"
-echo "total: $(( $(date +%s) - t_all )) s on $jobs cores"
-echo "== all checks passed"
