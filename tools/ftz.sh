@@ -6,7 +6,10 @@
 #           (CMAKE_EXE_LINKER_FLAGS; the constructor aborts if the mode did not
 #           take); the library built as usual (-O2, IEEE flags), CMAKE_C_FLAGS="-O2";
 #           every test of the build (ctest), and the fuzz seeds replayed (they hold
-#           subnormal patches) through the fuzz targets' checks
+#           subnormal patches) through the fuzz targets' checks; tests/ftz_cases.c
+#           (the subnormal-sensitive inputs, IEEE and FTZ side by side); with
+#           FTZ_COMPARE=1 (default) also the IEEE build, and how many of the tests'
+#           measured lines FTZ changes
 #   target  ports/ci.sh configs m4f-fz (Cortex-M4F, float) and m7-fz (Cortex-M7,
 #           double): the port's tests under QEMU with FPSCR.FZ = 1 and FPSCR.DN = 1
 #           (and FPDSCR) set by the startup code (FLOWCAL_PORT_FPSCR="FZ;DN"); the
@@ -97,6 +100,18 @@ for cc in $ccs; do
             else
                 record FAIL "$mode: vs IEEE" "reference build failed"
             fi
+        fi
+        # the subnormal-sensitive inputs, IEEE and FTZ side by side (tests/ftz_cases.c)
+        def="-DFLOWCAL_REAL_$(echo "$real" | tr a-z A-Z)=1"
+        # shellcheck disable=SC2086
+        if "$cc" -std=c99 -O2 -Wall -Wextra -Wpedantic -Wshadow -Werror $def -Iinclude -Isrc \
+                -Itests tests/ftz_cases.c tests/scene.c src/*.c -lm -o "$dir/ftz_cases" &&
+           "$dir/ftz_cases" >"$dir/ftz_cases.log" 2>&1; then
+            sed 's/^/  /' "$dir/ftz_cases.log"
+            record PASS "$mode: ftz_cases" "$(grep -c 'changed:' "$dir/ftz_cases.log") of $(grep -cE ' (same|changed|FAIL)' "$dir/ftz_cases.log") cases change status, none answers what IEEE refuses"
+        else
+            cat "$dir/ftz_cases.log" 2>/dev/null
+            record FAIL "$mode: ftz_cases" "$dir/ftz_cases.log"
         fi
         # the fuzz seeds through the targets' checks, library and target with FTZ
         def="-DFLOWCAL_REAL_$(echo "$real" | tr a-z A-Z)=1"

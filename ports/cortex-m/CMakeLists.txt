@@ -149,6 +149,14 @@ foreach(t IN ITEMS test_stages test_pipeline)
 endforeach()
 
 
+# What flush-to-zero changes: the subnormal-sensitive inputs with FPSCR.FZ off and on
+# (tests/ftz_cases.c; fails if FZ turns a refusal into an answer or loses accuracy).
+flowcal_add_target_test(ftz_cases "${FLOWCAL_ROOT}/tests/ftz_cases.c")
+target_link_libraries(ftz_cases PRIVATE flowcal_testlib flowcal)
+target_compile_options(ftz_cases PRIVATE ${FLOWCAL_PORT_TEST_WARNINGS})
+set_target_properties(ftz_cases PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+set_tests_properties(ftz_cases PROPERTIES LABELS "target;${FLOWCAL_BOARD}")
+
 # Stack used by flowcal_solve(), measured on the board (tools/footprint.sh reports it
 # next to its static bound).
 flowcal_add_target_test(stack_measure stack_measure.c)
