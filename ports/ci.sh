@@ -1,6 +1,8 @@
 #!/bin/sh
 # ports/ci.sh - flowcal's own tests on QEMU, end to end:
-#   m4f      Cortex-M4F, FLOWCAL_REAL=float  on mps2-an386
+#   m4f      Cortex-M4F, FLOWCAL_REAL=float  on mps2-an386 (tests: test_stages,
+#            test_pipeline, test_badinput, test_catalogue, ftz_cases, fpu_mode,
+#            stack_measure, icount_solve, no_soft_double)
 #   m7       Cortex-M7,  FLOWCAL_REAL=double on mps2-an500
 #   compare  ports/compare.sh: host gcc vs mps2-an386 (float), vs mps2-an500
 #            (double) and vs rv32imafc on QEMU virt (float) give the same inlier
@@ -13,8 +15,9 @@
 #                    code (FLOWCAL_PORT_FPSCR="FZ;DN"; test fpu_mode proves it)
 #   m4f-clang, m7-clang   built by clang --target=thumbv7em-none-eabihf (toolchain
 #                    files *-clang.cmake; arm-none-eabi-gcc links newlib)
+#   ...-fastmath     the library built with -ffast-math (the tests without it)
 #   ...-Os, -O2, -O3 the optimisation of library and tests (default -O2 -g), e.g.
-#                    m4f-clang-Os, m7-O3, m4f-clang-fz-O3
+#                    m4f-clang-Os, m7-O3, m4f-clang-fz-O3, m4f-fastmath-Os
 #   compare-clang    compare.sh with the boards built by clang at -Os, -O2 and -O3
 #                    against the gcc -O2 host (float and double pairs)
 # For m4f and m7: configure ports/cortex-m (standalone CMake project) with its
@@ -200,7 +203,7 @@ $status  compare-clang (host gcc -O2 vs clang -Os/-O2/-O3 mps2-an386 float, mps2
     # m4f or m7, then any of -clang (clang --target=thumbv7em-none-eabihf, linked by
     # arm-none-eabi-gcc), -fz (startup sets FPSCR.FZ and DN), -Os/-O2/-O3 (the
     # library's and tests' optimisation; default RelWithDebInfo = -O2 -g)
-    suffix="" extra="" cc_name=gcc opt=""
+    suffix="" extra="" cc_name=gcc opt="" fm=""
     case $cfg in m4f*) real=float board=mps2-an386 cpu=m4f ;; *) real=double board=mps2-an500 cpu=m7 ;; esac
     rest=${cfg#"$cpu"}
     bad=""
@@ -209,12 +212,13 @@ $status  compare-clang (host gcc -O2 vs clang -Os/-O2/-O3 mps2-an386 float, mps2
         case $part in
             clang) suffix="-clang" cc_name=clang ;;
             fz) extra="-DFLOWCAL_PORT_FPSCR=FZ;DN" ;;
+            fastmath) fm="-DFLOWCAL_PORT_EXTRA_C_FLAGS=-ffast-math" ;;
             Os | O2 | O3) opt="-$part" ;;
             *) bad="$part"; break ;;
         esac
     done
     if [ -n "$bad" ]; then
-        say "unknown part '$bad' of config '$cfg' (clang, fz, Os, O2, O3)"
+        say "unknown part '$bad' of config '$cfg' (clang, fz, fastmath, Os, O2, O3)"
         exit 2
     fi
     if [ "$cc_name" = clang ] && ! command -v clang >/dev/null 2>&1; then
@@ -232,6 +236,7 @@ FAIL  $cfg: no clang (apt-get install clang)"
     what=""
     set -- -DFLOWCAL_REAL="$real" -DFLOWCAL_BOARD="$board"
     [ -z "$extra" ] || set -- "$@" "$extra"
+    [ -z "$fm" ] || set -- "$@" "$fm"
     [ -z "$opt" ] || set -- "$@" -DCMAKE_C_FLAGS_RELWITHDEBINFO="$opt -g -DNDEBUG"
     if ! cmake -S "$port" -B "$dir" --toolchain "$port/$toolchain" "$@" >"$log" 2>&1; then
         status=FAIL what="configure"
@@ -257,7 +262,7 @@ FAIL  $cfg: no clang (apt-get install clang)"
     fi
     [ $status = PASS ] || failed=1
     summary="$summary
-$status  $cfg ($real, $board, $cc_name${opt:+ $opt}${extra:+, FPSCR.FZ+DN}): $what"
+$status  $cfg ($real, $board, $cc_name${opt:+ $opt}${fm:+, library -ffast-math}${extra:+, FPSCR.FZ+DN}): $what"
 done
 
 echo

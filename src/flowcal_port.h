@@ -86,4 +86,28 @@ static inline int flowcal_isfinite_bits(const void *p, size_t size)
 #define FLOWCAL_ISFINITE(x) (flowcal_isfinite_bits(&(x), sizeof(x)))
 #endif /* FLOWCAL_ISFINITE */
 
+/* Compiler flags and FPU modes (README, "Compiler flags and FPU modes"):
+ * - -ffast-math, -Ofast, -ffinite-math-only: built and tested, no diagnostic. Every
+ *   check the contract rests on (inputs, options, the normalisation's scale and time
+ *   unit, the eigen-solver's input, the calibration's closed form, the refinement's
+ *   steps) goes through FLOWCAL_ISFINITE on stored values, which no floating-point
+ *   flag can remove. The other NaN guards, written as !(x > 0), only ever see values
+ *   computed from data already checked finite and normalised to O(1). A #warning would
+ *   stop -Werror firmware builds and protect nothing.
+ * - Flush-to-zero / denormals-are-zero, default NaN (FPSCR.FZ, DN; MXCSR FTZ, DAZ):
+ *   tested on the host and under QEMU; flow or spreads below sqrt(FLT_MIN) (about
+ *   1e-19 px in float, 1.5e-154 in double) read as zero and are refused as
+ *   degenerate_data.
+ * - gcc -fsingle-precision-constant: refused in the double build, below. */
+
+/* gcc's -fsingle-precision-constant makes every unsuffixed literal a float: harmless in
+ * the float build (every literal is FLOWCAL_R(x), a float anyway), but in the double
+ * build constants such as sqrt 2 in pair.c lose 29 bits and the pair misses its
+ * normalisation by 3e-9 (measured: test_pipeline fails). Build the library without
+ * that flag (the rest of a float firmware may keep it), or use FLOWCAL_REAL=float. */
+#if defined(FLOWCAL_REAL_DOUBLE)
+typedef char flowcal_error_double_build_with_fsingle_precision_constant
+    [(sizeof(1.0) == sizeof(double)) ? 1 : -1];
+#endif
+
 #endif /* FLOWCAL_PORT_H */

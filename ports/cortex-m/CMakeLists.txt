@@ -140,7 +140,7 @@ target_include_directories(flowcal_testlib PUBLIC "${FLOWCAL_ROOT}/tests"
 target_compile_options(flowcal_testlib PRIVATE ${FLOWCAL_PORT_TEST_WARNINGS})
 set_target_properties(flowcal_testlib PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
 
-foreach(t IN ITEMS test_stages test_pipeline)
+foreach(t IN ITEMS test_stages test_pipeline test_badinput test_catalogue)
   flowcal_add_target_test(${t} "${FLOWCAL_ROOT}/tests/${t}.c")
   target_link_libraries(${t} PRIVATE flowcal_testlib flowcal flowcal_cmocka_shim)
   target_compile_options(${t} PRIVATE ${FLOWCAL_PORT_TEST_WARNINGS})
