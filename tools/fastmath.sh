@@ -12,7 +12,8 @@
 #   corpus  the fuzz seeds (tests/fuzz/corpus/solve, csv) replayed through the fuzz
 #           targets' invariant checks, with the library compiled -O2 -ffast-math and
 #           the target itself not (its checks use isfinite())
-# and, with clang and libFuzzer, FASTMATH_FUZZ_SECONDS (default 20) of fuzzing per real
+# then that gcc -fsingle-precision-constant is refused in the double build (and builds
+# in the float one), and, with clang and libFuzzer, FASTMATH_FUZZ_SECONDS (default 20) of fuzzing per real
 # type on the fast-math library (ASan + UBSan on the target; the library keeps its
 # fast-math flags under the sanitizers).
 #
@@ -25,6 +26,9 @@
 #   FASTMATH_FUZZ_SECONDS  0 skips the fuzzing
 #   FASTMATH_ORACLE  1 builds and runs the Eigen oracle too (slow: C++ with Eigen)
 #   FASTMATH_JOBS    parallel build jobs (default 2)
+#   FASTMATH_COMPARE 0 skips the IEEE reference build (default 1: built with -O2 and
+#                    its tests' measured lines, errors and ratios, printed next to
+#                    the fast-math ones where they differ)
 # Note: linking with -ffast-math makes gcc and clang add crtfastmath.o, which sets
 # FTZ/DAZ in MXCSR at start-up on x86, so these runs are flush-to-zero runs as well.
 set -u
@@ -45,7 +49,8 @@ failed=0
 record() { # record STATUS TEXT
     summary="$summary
 fastmath: $2: $1${3:+ ($3)}"
-    [ "$1" = PASS ] || failed=1
+    [ "$1" = FAIL ] && failed=1
+    return 0
 }
 
 # nan_cli CLI DIR: the issue's example and two variants through `flowcal solve`
@@ -107,14 +112,37 @@ for cc in $ccs; do
             tail -n 40 "$dir/build.log"; record FAIL "$mode: build" "see build.log"; continue
         fi
         record PASS "$mode: build" "-Werror clean"
-        ctest --test-dir "$dir" --output-on-failure --timeout 900 >"$dir/ctest.log" 2>&1
+        ctest --test-dir "$dir" -V --timeout 900 >"$dir/ctest.log" 2>&1
         rc=$?
         res=$(grep -E 'tests passed|tests failed' "$dir/ctest.log" | tail -n 1)
         if [ $rc -eq 0 ]; then
             record PASS "$mode: ctest" "$res"
         else
-            grep -E '^\s*[0-9]+ - |\*\*\*Failed|FAILED|failed' "$dir/ctest.log" | head -n 30
+            grep -E '\[  FAILED  \]|\[  ERROR   \]|Failed|FAIL' "$dir/ctest.log" | head -n 30
             record FAIL "$mode: ctest" "$res; $dir/ctest.log"
+        fi
+        # what fast-math changes: the tests' measured lines against the IEEE build
+        if [ "${FASTMATH_COMPARE:-1}" != 0 ]; then
+            ref="$dir-ieee"
+            rm -rf "$ref"
+            if CC=$cc cmake -S . -B "$ref" -DCMAKE_BUILD_TYPE= -DCMAKE_C_FLAGS="-O2" \
+                    -DFLOWCAL_REAL="$real" -DFLOWCAL_ORACLE=OFF >"$dir/ref-configure.log" 2>&1 &&
+               cmake --build "$ref" -j "$jobs" >"$dir/ref-build.log" 2>&1; then
+                ctest --test-dir "$ref" -V --timeout 900 >"$ref/ctest.log" 2>&1
+                for l in "$dir/ctest.log" "$ref/ctest.log"; do
+                    grep -E '^[0-9]+: ' "$l" | grep -vE 'Test timeout|Test command|Working Directory|Environment variables|\[ *(RUN|OK|PASSED|==========|SKIPPED|FAILED) *\]|tests? ran|SKIPPED TEST|sec$|^[0-9]+: *$' |
+                        sed 's/^[0-9]*: //' >"$l.measured"
+                done
+                total=$(wc -l <"$ref/ctest.log.measured")
+                paste -d '\n' "$ref/ctest.log.measured" "$dir/ctest.log.measured" |
+                    awk 'NR % 2 == 1 { a = $0; next } a != $0 { n++; print "  IEEE: " a; print "  fast: " $0 }
+                         END { exit 0 }' >"$dir/fast-vs-ieee.txt"
+                nd=$(grep -c '^  fast: ' "$dir/fast-vs-ieee.txt")
+                cat "$dir/fast-vs-ieee.txt"
+                record INFO "$mode: vs IEEE -O2" "$nd of $total measured lines differ (listed above)"
+            else
+                record FAIL "$mode: vs IEEE -O2" "reference build failed"
+            fi
         fi
         if out=$(nan_cli "$dir/tools/flowcal" "$dir"); then
             record PASS "$mode: nan-cli" "$out"
@@ -129,6 +157,33 @@ for cc in $ccs; do
         fi
     done
 done
+
+# Refused on purpose: gcc -fsingle-precision-constant in the double build (the
+# constants would be float; src/flowcal_port.h stops the build). The float build
+# takes it.
+if command -v gcc >/dev/null 2>&1; then
+    d="$base-refused"
+    mkdir -p "$d"
+    if gcc -std=c99 -fsingle-precision-constant -DFLOWCAL_REAL_DOUBLE=1 -Iinclude -Isrc \
+            -c src/pair.c -o "$d/pair.o" >"$d/spc.log" 2>&1; then
+        record FAIL "gcc double -fsingle-precision-constant: refused" "it compiled"
+    elif grep -q 'flowcal_error_double_build_with_fsingle_precision_constant' "$d/spc.log"; then
+        record PASS "gcc double -fsingle-precision-constant: refused" "compile error names it"
+    else
+        cat "$d/spc.log"; record FAIL "gcc double -fsingle-precision-constant: refused" "other error"
+    fi
+    ok=1
+    for s in src/*.c; do
+        gcc -std=c99 -O2 -fsingle-precision-constant -Wall -Wextra -Wpedantic -Wconversion \
+            -Wdouble-promotion -Werror -DFLOWCAL_REAL_FLOAT=1 -Iinclude -Isrc -c "$s" \
+            -o "$d/x.o" >>"$d/spc.log" 2>&1 || ok=0
+    done
+    if [ $ok = 1 ]; then
+        record PASS "gcc float -fsingle-precision-constant: library builds" "-Werror clean"
+    else
+        tail -n 20 "$d/spc.log"; record FAIL "gcc float -fsingle-precision-constant: library builds"
+    fi
+fi
 
 # libFuzzer on the fast-math library (clang only)
 if [ "$fuzz_secs" -gt 0 ] && command -v clang >/dev/null 2>&1; then

@@ -71,7 +71,7 @@ for cc in $ccs; do
         FLOWCAL_FTZ_QUIET=1 ctest --test-dir "$dir" -V --timeout 900 >"$dir/ctest.log" 2>&1
         rc=$?
         res=$(grep -E 'tests passed|tests failed' "$dir/ctest.log" | tail -n 1)
-        skipped=$(grep -o '\[  SKIPPED \] [a-z_0-9]*' "$dir/ctest.log" | awk '{ print $4 }' |
+        skipped=$(grep -o '\[  SKIPPED \] [a-z_][a-z_0-9]*' "$dir/ctest.log" | awk '{ print $4 }' |
                   sort -u | tr '\n' ' ')
         if [ $rc -eq 0 ]; then
             record PASS "$mode: ctest" "$res; skipped (need subnormals): ${skipped:-none}"
@@ -89,7 +89,7 @@ for cc in $ccs; do
                 ctest --test-dir "$ref" -V --timeout 900 >"$ref/ctest.log" 2>&1
                 # measured lines only: no timings, no test numbering, no paths
                 for l in "$dir/ctest.log" "$ref/ctest.log"; do
-                    grep -E '^[0-9]+: ' "$l" | grep -vE 'Test timeout|Test command|Working Directory|Environment variables|\[ *(RUN|OK|PASSED|==========|SKIPPED|FAILED) *\]|tests? ran|sec$|^[0-9]+: *$|ftz_setup' |
+                    grep -E '^[0-9]+: ' "$l" | grep -vE 'Test timeout|Test command|Working Directory|Environment variables|\[ *(RUN|OK|PASSED|==========|SKIPPED|FAILED) *\]|tests? ran|SKIPPED TEST|sec$|^[0-9]+: *$|ftz_setup' |
                         sed 's/^[0-9]*: //' >"$l.measured"
                 done
                 total=$(wc -l <"$ref/ctest.log.measured")
