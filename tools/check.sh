@@ -19,9 +19,17 @@ mkdir -p "$out"
 : > "$out/times.txt"
 
 # section NAME: ends the running section (prints and records its time), starts NAME.
-# An empty NAME only ends the running one.
+# An empty NAME only ends the running one. The time is wall-clock seconds and the CPU
+# seconds of the programs the section ran (user + system, from `times`): on a loaded
+# machine the wall time grows, the CPU time much less.
+cpu() { # (`times` in this shell: in a pipe or $(...) it would see a subshell's)
+    times > "$out/.times"
+    awk 'NR == 2 { split($1, u, "m"); split($2, s, "m");
+                   printf "%d", u[1] * 60 + u[2] + s[1] * 60 + s[2] }' "$out/.times"
+}
 t_all=$(date +%s)
 t_sec=$t_all
+c_sec=0
 sec=""
 # On any exit the times so far are printed, and a failure names its section.
 finish() {
@@ -30,7 +38,9 @@ finish() {
     section ""
     echo "== times"
     cat "$out/times.txt"
-    echo "total: $(( $(date +%s) - t_all )) s on $jobs cores"
+    cpu > "$out/.cpu"
+    echo "total: $(( $(date +%s) - t_all )) s (CPU $(cat "$out/.cpu") s) on $jobs cores," \
+        "load average $(cut -d ' ' -f 1-3 /proc/loadavg 2>/dev/null || echo unknown)"
     if [ "$rc" -eq 0 ]; then
         echo "== all checks passed"
     else
@@ -40,12 +50,16 @@ finish() {
 trap finish EXIT
 section() {
     t_now=$(date +%s)
+    cpu > "$out/.cpu"
+    c_now=$(cat "$out/.cpu")
     if [ -n "$sec" ]; then
-        echo "-- $sec: $((t_now - t_sec)) s"
-        printf '%6d s  %s\n' "$((t_now - t_sec))" "$sec" >> "$out/times.txt"
+        echo "-- $sec: $((t_now - t_sec)) s (CPU $((c_now - c_sec)) s)"
+        printf '%6d s  CPU %6d s  %s\n' "$((t_now - t_sec))" "$((c_now - c_sec))" "$sec" \
+            >> "$out/times.txt"
     fi
     sec=$1
     t_sec=$t_now
+    c_sec=$c_now
     if [ -n "$sec" ]; then echo "== $sec"; fi
 }
 
