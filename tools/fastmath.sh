@@ -44,6 +44,26 @@ oracle=OFF
 [ "${FASTMATH_ORACLE:-0}" = 1 ] && oracle=ON
 
 say() { printf '%s\n' "fastmath: $*"; }
+
+# What it needs, from Debian/Ubuntu if missing (FASTMATH_NO_INSTALL=1: never)
+need=""
+command -v cmake >/dev/null 2>&1 || need="$need cmake"
+for c in $ccs; do command -v "$c" >/dev/null 2>&1 || need="$need $c"; done
+[ -f /usr/include/cmocka.h ] || need="$need libcmocka-dev"
+if [ "$fuzz_secs" -gt 0 ] && command -v clang >/dev/null 2>&1 &&
+   [ -z "$(clang -print-file-name=libclang_rt.fuzzer-x86_64.a | grep /)" ]; then
+    rt=$(apt-cache search --names-only '^libclang-rt-[0-9]+-dev$' 2>/dev/null |
+         awk '{ print $1 }' | sort -V | tail -n 1)
+    need="$need ${rt:-}"
+fi
+if [ -n "$(echo $need)" ] && [ -z "${FASTMATH_NO_INSTALL:-}" ] && command -v apt-get >/dev/null 2>&1; then
+    sudo_=""
+    [ "$(id -u)" -eq 0 ] || sudo_=sudo
+    say "installing:$need"
+    # shellcheck disable=SC2086
+    $sudo_ apt-get update -qq && DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -qq $need >/dev/null ||
+        say "apt-get install failed; going on with what is there"
+fi
 summary=""
 failed=0
 record() { # record STATUS TEXT

@@ -38,6 +38,21 @@ ftz: $2: $1${3:+ ($3)}"
     return 0
 }
 
+# What the host part needs, from Debian/Ubuntu if missing (FTZ_NO_INSTALL=1: never);
+# ports/ci.sh installs the target toolchain itself.
+need=""
+command -v cmake >/dev/null 2>&1 || need="$need cmake"
+for c in $ccs; do command -v "$c" >/dev/null 2>&1 || need="$need $c"; done
+[ -f /usr/include/cmocka.h ] || need="$need libcmocka-dev"
+if [ -n "$need" ] && [ -z "${FTZ_NO_INSTALL:-}" ] && command -v apt-get >/dev/null 2>&1; then
+    sudo_=""
+    [ "$(id -u)" -eq 0 ] || sudo_=sudo
+    say "installing:$need"
+    # shellcheck disable=SC2086
+    $sudo_ apt-get update -qq && DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -qq $need >/dev/null ||
+        say "apt-get install failed; going on with what is there"
+fi
+
 case $(uname -m) in
     x86_64 | i?86) host_x86=1 ;;
     *) host_x86=0 ;;
