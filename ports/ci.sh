@@ -19,7 +19,8 @@
 #   ...-Os, -O2, -O3 the optimisation of library and tests (default -O2 -g), e.g.
 #                    m4f-clang-Os, m7-O3, m4f-clang-fz-O3, m4f-fastmath-Os
 #   compare-clang    compare.sh with the boards built by clang at -Os, -O2 and -O3
-#                    against the gcc -O2 host (float and double pairs)
+#                    against the gcc -O2 host (float and double pairs); compare-gcc
+#                    the same with arm-none-eabi-gcc
 # For m4f and m7: configure ports/cortex-m (standalone CMake project) with its
 # toolchain file, build (library with -Werror), run the CTest tests (test_stages,
 # test_pipeline, stack_measure and icount_solve under QEMU; no_soft_double checks the
@@ -70,7 +71,7 @@ if wants rv32 || wants compare; then
     have_picolibc_rv || need="$need picolibc-riscv64-unknown-elf"
     command -v qemu-system-riscv32 >/dev/null 2>&1 || need="$need qemu-system-misc"
 fi
-if wants compare || wants compare-clang; then
+if wants compare || wants compare-clang || wants compare-gcc; then
     command -v gcc >/dev/null 2>&1 || need="$need gcc"
 fi
 case " $configs " in
@@ -176,27 +177,30 @@ $status  compare (host gcc vs mps2-an386 float, mps2-an500 double, rv32 float): 
 $status  rv32 (float, qemu-system-riscv32 virt): $what"
             continue
             ;;
-        compare-clang)
-            # clang-built boards against the gcc host at -Os, -O2, -O3
-            dir="$build_base-compare-clang"
-            say "=== compare-clang: host gcc -O2 vs boards built by clang -Os/-O2/-O3"
+        compare-clang | compare-gcc)
+            # boards built by clang (or arm-none-eabi-gcc) at -Os, -O2, -O3 against
+            # the gcc -O2 host
+            tc=${cfg#compare-}
+            [ "$tc" = gcc ] && tc=arm-none-eabi-gcc
+            dir="$build_base-$cfg"
+            say "=== $cfg: host gcc -O2 vs boards built by $tc -Os/-O2/-O3"
             rm -rf "$dir"
             t0=$(now)
             rc=0 what=""
             for o in -Os -O2 -O3; do
-                FLOWCAL_COMPARE_BUILD="$dir$o" FLOWCAL_COMPARE_TARGET_CC=clang \
+                FLOWCAL_COMPARE_BUILD="$dir$o" FLOWCAL_COMPARE_TARGET_CC=$tc \
                     FLOWCAL_COMPARE_TARGET_CFLAGS="$o -ffp-contract=off" \
                     FLOWCAL_COMPARE_PAIRS="float double" "$here/compare.sh" || rc=1
             done
             secs=$(elapsed "$t0" "$(now)")
             if [ $rc -eq 0 ]; then status=PASS; else status=FAIL failed=1; fi
             summary="$summary
-$status  compare-clang (host gcc -O2 vs clang -Os/-O2/-O3 mps2-an386 float, mps2-an500 double): rc $rc, ${secs}s"
+$status  $cfg (host gcc -O2 vs $tc -Os/-O2/-O3 mps2-an386 float, mps2-an500 double): rc $rc, ${secs}s"
             continue
             ;;
         m4f | m4f-* | m7 | m7-*) ;;
         *)
-            say "unknown config '$cfg' (m4f, m7, compare, rv32; m4f/m7 with -clang, -fz, -Os/-O2/-O3; compare-clang)"
+            say "unknown config '$cfg' (m4f, m7, compare, rv32; m4f/m7 with -clang, -fz, -fastmath, -Os/-O2/-O3; compare-clang, compare-gcc)"
             exit 2
             ;;
     esac
