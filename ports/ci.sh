@@ -20,7 +20,8 @@
 #                    m4f-clang-Os, m7-O3, m4f-clang-fz-O3, m4f-fastmath-Os
 #   compare-clang    compare.sh with the boards built by clang at -Os, -O2 and -O3
 #                    against the gcc -O2 host (float and double pairs); compare-gcc
-#                    the same with arm-none-eabi-gcc
+#                    the same with arm-none-eabi-gcc; compare-fz: the boards with
+#                    FPSCR.FZ and DN set by the startup code against the IEEE host
 # For m4f and m7: configure ports/cortex-m (standalone CMake project) with its
 # toolchain file, build (library with -Werror), run the CTest tests (test_stages,
 # test_pipeline, stack_measure and icount_solve under QEMU; no_soft_double checks the
@@ -71,7 +72,7 @@ if wants rv32 || wants compare; then
     have_picolibc_rv || need="$need picolibc-riscv64-unknown-elf"
     command -v qemu-system-riscv32 >/dev/null 2>&1 || need="$need qemu-system-misc"
 fi
-if wants compare || wants compare-clang || wants compare-gcc; then
+if wants compare || wants compare-clang || wants compare-gcc || wants compare-fz; then
     command -v gcc >/dev/null 2>&1 || need="$need gcc"
 fi
 case " $configs " in
@@ -177,6 +178,21 @@ $status  compare (host gcc vs mps2-an386 float, mps2-an500 double, rv32 float): 
 $status  rv32 (float, qemu-system-riscv32 virt): $what"
             continue
             ;;
+        compare-fz)
+            # IEEE host against boards whose startup sets FPSCR.FZ and DN
+            dir="$build_base-compare-fz"
+            say "=== compare-fz: host gcc -O2 (IEEE) vs boards with FPSCR.FZ = DN = 1"
+            rm -rf "$dir"
+            t0=$(now)
+            FLOWCAL_COMPARE_BUILD="$dir" FLOWCAL_COMPARE_PAIRS="float double" \
+                FLOWCAL_COMPARE_DEFS="-DFLOWCAL_STARTUP_FPSCR=0x03000000u" "$here/compare.sh"
+            rc=$?
+            secs=$(elapsed "$t0" "$(now)")
+            if [ $rc -eq 0 ]; then status=PASS; else status=FAIL failed=1; fi
+            summary="$summary
+$status  compare-fz (host gcc IEEE vs mps2-an386 float, mps2-an500 double with FPSCR.FZ+DN): rc $rc, ${secs}s"
+            continue
+            ;;
         compare-clang | compare-gcc)
             # boards built by clang (or arm-none-eabi-gcc) at -Os, -O2, -O3 against
             # the gcc -O2 host
@@ -200,7 +216,7 @@ $status  $cfg (host gcc -O2 vs $tc -Os/-O2/-O3 mps2-an386 float, mps2-an500 doub
             ;;
         m4f | m4f-* | m7 | m7-*) ;;
         *)
-            say "unknown config '$cfg' (m4f, m7, compare, rv32; m4f/m7 with -clang, -fz, -fastmath, -Os/-O2/-O3; compare-clang, compare-gcc)"
+            say "unknown config '$cfg' (m4f, m7, compare, rv32; m4f/m7 with -clang, -fz, -fastmath, -Os/-O2/-O3; compare-clang, compare-gcc, compare-fz)"
             exit 2
             ;;
     esac

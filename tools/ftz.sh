@@ -13,7 +13,9 @@
 #   target  ports/ci.sh configs m4f-fz (Cortex-M4F, float) and m7-fz (Cortex-M7,
 #           double): the port's tests under QEMU with FPSCR.FZ = 1 and FPSCR.DN = 1
 #           (and FPDSCR) set by the startup code (FLOWCAL_PORT_FPSCR="FZ;DN"); the
-#           port's fpu_mode test proves the mode
+#           port's fpu_mode test proves the mode; compare-fz: ports/compare.sh with
+#           those boards against the IEEE host (same masks and counts, reals within
+#           the tolerance; measured bit-identical)
 # One line per mode at the end ("ftz: MODE: PASS|FAIL|SKIP ..."); exit 0 only if
 # none failed. Environment:
 #   FTZ_BUILD    build dir prefix (default <repo>/build-ftz: -gcc-double, ...)
@@ -142,12 +144,13 @@ for cc in $ccs; do
 done
 
 if [ "${FTZ_TARGET:-1}" != 0 ]; then
-    say "=== target: ports/ci.sh m4f-fz m7-fz (FPSCR.FZ = 1, DN = 1 under QEMU)"
-    FLOWCAL_PORT_BUILD="$base-port" FLOWCAL_PORT_CONFIGS="m4f-fz m7-fz" sh ports/ci.sh \
+    say "=== target: ports/ci.sh m4f-fz m7-fz compare-fz (FPSCR.FZ = 1, DN = 1 under QEMU)"
+    FLOWCAL_PORT_BUILD="$base-port" FLOWCAL_PORT_CONFIGS="m4f-fz m7-fz compare-fz" sh ports/ci.sh \
         >"$base-port.log" 2>&1
     rc=$?
-    grep -E 'fpu_mode:|worst rel. error|tests passed|tests failed' "$base-port.log" | sed 's/^/  /'
-    for c in m4f-fz m7-fz; do
+    grep -E 'fpu_mode:|ftz_cases: .*(changed|FAIL)|worst rel. error|tests passed|tests failed|bit-identical' \
+        "$base-port.log" | sed 's/^/  /'
+    for c in m4f-fz m7-fz compare-fz; do
         line=$(grep -E "^(PASS|FAIL) +$c " "$base-port.log" | tail -n 1)
         case $line in
             PASS*) record PASS "target $c, FPSCR.FZ+DN" "${line#PASS  }" ;;
