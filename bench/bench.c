@@ -146,7 +146,7 @@ static void run_lmeds(void *p)
     stage_ctx *c = (stage_ctx *)p;
     flowcal_lmeds_out lm;
     c->st = flowcal_lmeds(c->flow, c->n, &c->T, &c->opt, FLOWCAL_W_SAMPSON, c->kappa2,
-                          c->scratch, c->mask_work, &lm, NULL);
+                          c->scratch, c->mask_work, &lm);
     sink = (double)lm.median;
 }
 
@@ -261,7 +261,7 @@ static int ctx_prepare(stage_ctx *c, const flowcal_flow *flow, const scene *s)
     }
     c->kappa2 = c->T.tau * c->T.tau;
     if (c->n >= 8 && flowcal_lmeds(flow, c->n, &c->T, &c->opt, FLOWCAL_W_SAMPSON,
-                                   c->kappa2, c->scratch, c->mask, &lm, NULL) != FLOWCAL_OK) {
+                                   c->kappa2, c->scratch, c->mask, &lm) != FLOWCAL_OK) {
         return 2;
     }
     c->cw_lmeds = lm.cw;
@@ -819,9 +819,10 @@ static int callgrind_one(size_t n, uint64_t seed)
 #ifdef BENCH_HAVE_CALLGRIND
     CALLGRIND_TOGGLE_COLLECT;
 #endif
-    printf("n = %zu status %s f = %.3f (true %.3f) samples %u iterations %u inliers %zu\n",
+    printf("n = %zu status %s f = %.3f (true %.3f) samples %u iterations %u inliers %zu "
+           "refine_iterations %u\n",
            n, flowcal_status_str(st), (double)res.calib.f, s.f, res.samples,
-           res.iterations, res.n_inliers);
+           res.iterations, res.n_inliers, res.refine_iterations);
     free(flow);
     free(work);
     return st == FLOWCAL_OK ? 0 : 1;

@@ -165,11 +165,11 @@ typedef struct flowcal_lmeds_out {
 } flowcal_lmeds_out;
 
 /* LMedS over seven-point samples, then marks mask[i] = 1 for the inliers (distance
- * <= opt->inlier_k sigma). scratch: n reals; eig_work as flowcal_eigen9()'s work. */
+ * <= opt->inlier_k sigma). scratch: n reals. */
 flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                              const flowcal_options *opt, flowcal_weighting wt,
                              flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
-                             flowcal_lmeds_out *out, void *eig_work);
+                             flowcal_lmeds_out *out);
 
 /* ---- irls.c: J1 and iteratively reweighted least squares (§7.2, §7.5) ---- */
 
@@ -188,6 +188,15 @@ flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_
                                 flowcal_weighting wt, flowcal_real kappa2,
                                 const flowcal_cw *weights, flowcal_cw *cw,
                                 void *eig_work);
+
+/* One IRLS step from a nearby estimate `start` (its weights, and the start of the
+ * eigenvector): the smallest eigenvector by inverse iteration instead of a full
+ * eigen-solve, eq. (13) enforced. No degeneracy test (a caller that needs one runs
+ * flowcal_fit_step() first); c2 > 0 adds Tukey's biweight as flowcal_weight(). */
+flowcal_status flowcal_fit_step_warm(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                                     const flowcal_norm *T, flowcal_weighting wt,
+                                     flowcal_real kappa2, flowcal_real c2,
+                                     const flowcal_cw *start, flowcal_cw *cw);
 
 /* Robust refit from an initial cw (the refit on the LMedS inliers): IRLS over all n
  * samples whose weights are the Sampson weights times Tukey's biweight with c = 5.5

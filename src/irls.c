@@ -95,6 +95,87 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
     return flowcal_enforce(out);
 }
 
+/*
+ * The smallest eigenvector of M near a known e by inverse iteration: x <- M^-1 x, with
+ * M's Cholesky factor (a 9x9 factorisation and two triangular solves, ~40x cheaper
+ * than a Jacobi solve). Each step shrinks the error by lambda1 / lambda2; from an
+ * estimate of the previous weights that is well under 0.1 on any data that fix the
+ * pair, so WARM_STEPS steps reach the eigenvector to the noise. A ridge of 64 eps
+ * trace(M) keeps the factorisation positive when lambda1 is zero to rounding (exact
+ * data); it is far below lambda2, so it does not move the vector. Returns 0 when M is
+ * not positive definite even so (a sample set that fixes nothing).
+ */
+#define WARM_STEPS 2
+static int inverse_iteration(const flowcal_real M[81], flowcal_real e[9])
+{
+    flowcal_real L[81], tr = 0, ridge;
+    int i, j, k, it;
+    for (i = 0; i < 9; i++) {
+        tr += M[i * 9 + i];
+    }
+    ridge = FLOWCAL_R(64) * FLOWCAL_EPS * tr;
+    for (i = 0; i < 9; i++) {
+        for (j = 0; j <= i; j++) {
+            flowcal_real s = M[i * 9 + j] + ((i == j) ? ridge : FLOWCAL_R(0));
+            for (k = 0; k < j; k++) {
+                s -= L[i * 9 + k] * L[j * 9 + k];
+            }
+            if (i == j) {
+                if (!(s > 0) || !FLOWCAL_ISFINITE(s)) {
+                    return 0;
+                }
+                L[i * 9 + i] = FLOWCAL_SQRT(s);
+            } else {
+                L[i * 9 + j] = s / L[j * 9 + j];
+            }
+        }
+    }
+    for (it = 0; it < WARM_STEPS; it++) {
+        flowcal_real norm2 = 0, inv;
+        for (i = 0; i < 9; i++) { /* L y = e */
+            for (k = 0; k < i; k++) {
+                e[i] -= L[i * 9 + k] * e[k];
+            }
+            e[i] /= L[i * 9 + i];
+        }
+        for (i = 8; i >= 0; i--) { /* L^T x = y */
+            for (k = i + 1; k < 9; k++) {
+                e[i] -= L[k * 9 + i] * e[k];
+            }
+            e[i] /= L[i * 9 + i];
+        }
+        for (i = 0; i < 9; i++) {
+            norm2 += e[i] * e[i];
+        }
+        if (!(norm2 > 0) || !FLOWCAL_ISFINITE(norm2)) {
+            return 0;
+        }
+        inv = FLOWCAL_R(1) / FLOWCAL_SQRT(norm2);
+        for (i = 0; i < 9; i++) {
+            e[i] *= inv;
+        }
+    }
+    return 1;
+}
+
+flowcal_status flowcal_fit_step_warm(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                                     const flowcal_norm *T, flowcal_weighting wt,
+                                     flowcal_real kappa2, flowcal_real c2,
+                                     const flowcal_cw *start, flowcal_cw *cw)
+{
+    flowcal_real M[81], e[9];
+    if (flowcal_normal_matrix(flow, n, use, T, start, wt, kappa2, c2, M) <
+        FLOWCAL_MIN_POINTS) {
+        return FLOWCAL_ERR_TOO_FEW_INLIERS;
+    }
+    flowcal_cw_to_vec(start, e);
+    if (!inverse_iteration(M, e)) {
+        return FLOWCAL_ERR_DEGENERATE_DATA;
+    }
+    flowcal_cw_from_vec(e, cw);
+    return flowcal_enforce(cw);
+}
+
 flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_t *use,
                                 const flowcal_norm *T, const flowcal_options *opt,
                                 flowcal_weighting wt, flowcal_real kappa2,

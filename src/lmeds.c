@@ -188,6 +188,55 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
 }
 
 /*
+ * The LMedS criterion of a candidate, or FLOWCAL_REAL_MAX as soon as it cannot beat
+ * `best` (distances into d, all n of them when it can). Two exits, so that a bad
+ * candidate costs a few dozen distances instead of n (in the spirit of Matas and
+ * Chum's preemptive / SPRT tests for RANSAC):
+ *  - preemptive: a candidate at least as good as the best has at least h of n
+ *    samples below `best` (h > n/2), so among the first PRE samples visited at least
+ *    half are below it but for chance. More than PRE_ABOVE of PRE above is a binomial
+ *    tail of 2.7e-4 at p = 1/2: rejected. Samples are visited in a scattered order
+ *    (a stride coprime with n), so that a tracker's scan order does not bias them.
+ *  - exact: once more than n - h samples are at or above `best`, its h-th smallest
+ *    distance cannot be below it.
+ */
+#define PRE 32u
+#define PRE_ABOVE 25u
+static flowcal_real score(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                          const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
+                          size_t stride, size_t half, flowcal_real best, flowcal_real *d)
+{
+    size_t k, i = 0, above = 0;
+    const size_t limit = n - half - 1u; /* most samples >= best a better one can have */
+    for (k = 0; k < n; k++) {
+        flowcal_real m[2], md[2], dk;
+        flowcal_normalize_point(T, &flow[i], m, md);
+        dk = flowcal_distance2(cw, wt, kappa2, m, md);
+        d[i] = dk;
+        above += (dk >= best) ? 1u : 0u;
+        if (above > limit || (k + 1u == PRE && n >= 2u * PRE && above > PRE_ABOVE)) {
+            return FLOWCAL_REAL_MAX;
+        }
+        i += stride;
+        i = (i >= n) ? i - n : i;
+    }
+    return flowcal_select(d, n, half);
+}
+
+/* A stride coprime with n (a prime that does not divide it), for score()'s order. */
+static size_t scatter_stride(size_t n)
+{
+    static const uint32_t primes[6] = {7919u, 7907u, 7901u, 7883u, 7879u, 7877u};
+    int k;
+    for (k = 0; k < 6; k++) {
+        if (n % primes[k] != 0u) {
+            return (size_t)primes[k] % n;
+        }
+    }
+    return 1u; /* n is a multiple of all six: never for n < 2^32 ... but harmless */
+}
+
+/*
  * Local optimisation of a new best fit (LO-RANSAC, Chum, Matas and Kittler 2003): a
  * seven-point fit to noisy flow is rough (its median distance can be ten times the
  * noise), and a least-squares refit of its whole inlier band is wrecked by the few
@@ -209,18 +258,19 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
  *    rounds are spent only while LO is still moving (a rough start needs 4 to 7).
  */
 #define LO_ROUNDS 8
+#define LO_ROUNDS_EACH 2 /* for each new best, before the adaptive count */
 #define LO_SUBSETS 6
 #define LO_SIZE 14u /* two minimal samples: clean more often than larger ones */
 static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                       const flowcal_options *opt, flowcal_weighting wt,
                       flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
-                      uint32_t *state, size_t half, flowcal_cw *best,
-                      flowcal_real *best_med, int *raw, void *eig_work)
+                      uint32_t *state, size_t half, size_t stride, int rounds,
+                      flowcal_cw *best, flowcal_real *best_med, int *raw)
 {
     const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
     int round, r;
     size_t i;
-    for (round = 0; round < LO_ROUNDS; round++) {
+    for (round = 0; round < rounds; round++) {
         flowcal_real sg, thr2, k2 = opt->inlier_k * opt->inlier_k;
         uint32_t nb = 0;
         int improved = 0;
@@ -249,12 +299,11 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                                                    (r == 0 || below(state, nb) < LO_SIZE)));
                 mask[i] = (uint8_t)((mask[i] & 6u) | in);
             }
-            if (flowcal_fit_step(flow, n, mask, T, opt, wt, kappa2, best, &cand,
-                                 eig_work) != FLOWCAL_OK) {
+            if (flowcal_fit_step_warm(flow, n, mask, T, wt, kappa2, FLOWCAL_R(0), best,
+                                      &cand) != FLOWCAL_OK) {
                 continue;
             }
-            distances(flow, n, T, &cand, wt, kappa2, scratch);
-            med = flowcal_select(scratch, n, half);
+            med = score(flow, n, T, &cand, wt, kappa2, stride, half, *best_med, scratch);
             if (med < *best_med) {
                 *best_med = med;
                 *best = cand;
@@ -274,7 +323,7 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
 flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                              const flowcal_options *opt, flowcal_weighting wt,
                              flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
-                             flowcal_lmeds_out *out, void *eig_work)
+                             flowcal_lmeds_out *out)
 {
     /* Rounding floor for sigma in normalised units (data are O(1) there): exact data
      * would otherwise put the threshold at zero and call every point an outlier. */
@@ -287,7 +336,7 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
     /* The h-th smallest squared distance, h = floor(n/2) + floor((p+1)/2) with p = 7
      * unknowns (Rousseeuw and Leroy 1987): the plain median would, for n < 14, fall
      * among the sample's own seven zero distances and tell no candidate apart. */
-    size_t i, half = n / 2u + 3u;
+    size_t i, half = n / 2u + 3u, stride = scatter_stride(n);
     int found = 0, raw = 1;
 
     for (s = 0; s < m; s++) {
@@ -303,9 +352,8 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
         }
         nc = flowcal_seven_point(rows, cand);
         for (k = 0; k < nc; k++) {
-            flowcal_real med;
-            distances(flow, n, T, &cand[k], wt, kappa2, scratch);
-            med = flowcal_select(scratch, n, half);
+            flowcal_real med = score(flow, n, T, &cand[k], wt, kappa2, stride, half, best,
+                                     scratch);
             if (med < best) {
                 best = med;
                 out->cw = cand[k];
@@ -313,7 +361,7 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
                 raw = 1;
                 if (opt->reclassify) {
                     local_opt(flow, n, T, opt, wt, kappa2, scratch, mask, &state, half,
-                              &out->cw, &best, &raw, eig_work);
+                              stride, LO_ROUNDS_EACH, &out->cw, &best, &raw);
                     distances(flow, n, T, &out->cw, wt, kappa2, scratch);
                 }
                 if (opt->adaptive) {
@@ -333,6 +381,11 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
     out->samples = s;
     if (!found) {
         return FLOWCAL_ERR_DEGENERATE_DATA; /* no sample fixed a pair */
+    }
+    if (opt->reclassify) {
+        /* the final best to convergence: every stage after this starts from its band */
+        local_opt(flow, n, T, opt, wt, kappa2, scratch, mask, &state, half, stride,
+                  LO_ROUNDS, &out->cw, &best, &raw);
     }
     out->median = best;
     distances(flow, n, T, &out->cw, wt, kappa2, scratch);

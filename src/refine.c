@@ -135,26 +135,39 @@ typedef struct problem {
 /*
  * The cost at k and, when H is not NULL, the Gauss-Newton normal equations H, g of
  * the distances d_i = r_i / |grad r_i| (Sampson, eq. 12's residual over its gradient
- * in x, y, kappa u, kappa v). Both r and the gradient are linear in (C, W), so the
- * derivative of d along parameter j is (r_j |grad| - r (grad . grad_j) / |grad|) /
- * |grad|^2 with r_j, grad_j those of the pair's derivative. *used counts the samples
- * with a positive weight.
+ * in x, y, kappa u, kappa v). Both r and the gradient are linear in the pair's nine
+ * numbers p = (c, w), so the derivative of d over p is (a - d G^T grad / |grad|) /
+ * |grad| with a = dr/dp and G = dgrad/dp (about 20 operations), and over theta it is
+ * D^T of that, D the 9 x NP derivative of p over theta (key_to_dcw, once per call).
+ * Per sample that is a third of differentiating the residual and its gradient along
+ * every parameter. (Summing the 9x9 normal matrix over p and forming D^T N D once would
+ * halve it again, but in single precision it loses H's weakest direction on exact
+ * data.) *used counts the samples with a positive weight.
  */
 static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_real H[NP * NP],
                              flowcal_real g[NP], size_t *used)
 {
-    flowcal_cw cw, dcw[NP];
-    flowcal_real cost = 0;
+    flowcal_cw cw;
+    flowcal_real D[9 * NP], cost = 0;
+    const flowcal_real kap = p->kappa;
     size_t i, cnt = 0;
     int a, b;
     flowcal_key_to_cw(k, &cw);
     if (H != NULL) {
+        /* D's columns: the pair's derivative along each parameter (0 when held) */
         flowcal_real t1[3], t2[3];
         tangents(k->v, t1, t2);
         for (a = 0; a < NP; a++) {
-            flowcal_key d;
-            direction(a, t1, t2, &d);
-            key_to_dcw(k, &d, &dcw[a]);
+            flowcal_key dk;
+            flowcal_cw dcw;
+            direction(a, t1, t2, &dk);
+            key_to_dcw(k, &dk, &dcw);
+            for (b = 0; b < 6; b++) {
+                D[b * NP + a] = is_free(p->model, a) ? dcw.c[b] : FLOWCAL_R(0);
+            }
+            for (b = 0; b < 3; b++) {
+                D[(6 + b) * NP + a] = is_free(p->model, a) ? dcw.w[b] : FLOWCAL_R(0);
+            }
         }
         for (a = 0; a < NP * NP; a++) {
             H[a] = 0;
@@ -169,7 +182,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
             continue;
         }
         flowcal_normalize_point(p->Tc, &p->flow[i], m, md);
-        flowcal_residual_grad(&cw, p->kappa, m, md, &r, gr);
+        flowcal_residual_grad(&cw, kap, m, md, &r, gr);
         gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
         if (!(gg > 0)) {
             continue; /* no distance defined here */
@@ -182,16 +195,27 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
         }
         cnt++;
         if (H != NULL) {
-            flowcal_real J[NP], ng = FLOWCAL_SQRT(gg);
+            /* Jp = (a - (d / |grad|) G^T grad) / |grad| over p = (c0..c5, w0..w2) */
+            flowcal_real Jp[9], J[NP], inv = FLOWCAL_R(1) / FLOWCAL_SQRT(gg), t = d * inv;
+            flowcal_real g0 = t * gr[0], g1 = t * gr[1], g2 = t * kap * gr[2],
+                         g3 = t * kap * gr[3];
+            int q;
+            Jp[0] = (m[0] * m[0] - FLOWCAL_R(2) * m[0] * g0) * inv;
+            Jp[1] = (FLOWCAL_R(2) * (m[0] * m[1] - m[1] * g0 - m[0] * g1)) * inv;
+            Jp[2] = (FLOWCAL_R(2) * (m[0] - g0)) * inv;
+            Jp[3] = (m[1] * m[1] - FLOWCAL_R(2) * m[1] * g1) * inv;
+            Jp[4] = (FLOWCAL_R(2) * (m[1] - g1)) * inv;
+            Jp[5] = inv;
+            Jp[6] = (md[1] - g3) * inv;
+            Jp[7] = (-md[0] + g2) * inv;
+            Jp[8] = (md[0] * m[1] - md[1] * m[0] + md[1] * g0 - md[0] * g1 - m[1] * g2 +
+                     m[0] * g3) * inv;
             for (a = 0; a < NP; a++) {
-                flowcal_real rj, gj[4], dot;
-                J[a] = 0;
-                if (!is_free(p->model, a)) {
-                    continue;
+                flowcal_real s = 0;
+                for (q = 0; q < 9; q++) {
+                    s += Jp[q] * D[q * NP + a];
                 }
-                flowcal_residual_grad(&dcw[a], p->kappa, m, md, &rj, gj);
-                dot = gr[0] * gj[0] + gr[1] * gj[1] + gr[2] * gj[2] + gr[3] * gj[3];
-                J[a] = (rj - d * dot / ng) / ng;
+                J[a] = s;
             }
             for (a = 0; a < NP; a++) {
                 flowcal_real wa = wgt * J[a];
@@ -353,9 +377,15 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
         *key = next;
         lambda = lambda > FLOWCAL_R(1e-9) ? lambda * FLOWCAL_R(0.1) : lambda;
         {
+            /* Converged when the step moved the estimate by under a hundredth of its
+             * standard deviation: the cost is about (used/2) s^2 with s^2 the residual
+             * variance, and a parameter k sd from the minimum costs k^2 s^2 / 2 more,
+             * so a drop below 1e-4 cost / used is k < 0.01. (tol, relative to the
+             * cost, stops it earlier if larger.) */
             flowcal_real drop = cost - c1;
             cost = evaluate(&p, key, H, g, &used);
-            if (!(drop > tol * cost)) {
+            if (!(drop > tol * cost) ||
+                !(drop * (flowcal_real)(used > 0 ? used : 1u) > FLOWCAL_R(1e-4) * cost)) {
                 it++;
                 break;
             }

@@ -103,101 +103,6 @@ static size_t count_marked(const uint8_t *mask, size_t n)
     return c;
 }
 
-/* Reclassify every sample by its distance to cw, with sigma from the current
- * inliers (a tighter estimate than the LMedS median over all samples), then refit.
- * At most two rounds; stops early when the mask no longer changes. */
-static flowcal_status reclassify(const flowcal_flow *flow, size_t n,
-                                 const flowcal_norm *T, const flowcal_options *opt,
-                                 flowcal_weighting wt, flowcal_real kappa2,
-                                 flowcal_real *d, uint8_t *mask, flowcal_cw *cw,
-                                 flowcal_real *sigma, uint32_t *iterations,
-                                 void *eig_work)
-{
-    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
-    int round;
-    for (round = 0; round < 2; round++) {
-        size_t i, ni = 0, changed = 0, kept;
-        flowcal_real thr2, sg;
-        flowcal_cw next;
-        flowcal_status st;
-        for (i = 0; i < n; i++) {
-            if (mask[i]) {
-                flowcal_real m[2], md[2];
-                flowcal_normalize_point(T, &flow[i], m, md);
-                d[ni++] = flowcal_distance2(cw, wt, kappa2, m, md);
-            }
-        }
-        sg = flowcal_robust_sigma(flowcal_select(d, ni, ni / 2u), ni);
-        sg = sg > sigma_floor ? sg : sigma_floor;
-        thr2 = opt->inlier_k * opt->inlier_k * sg * sg;
-        for (i = 0; i < n; i++) {
-            flowcal_real m[2], md[2];
-            flowcal_normalize_point(T, &flow[i], m, md);
-            d[i] = flowcal_distance2(cw, wt, kappa2, m, md);
-        }
-        kept = 0;
-        for (i = 0; i < n; i++) {
-            kept += (d[i] <= thr2) ? 1u : 0u;
-        }
-        if (kept < FLOWCAL_MIN_POINTS) {
-            break; /* keep the mask we have rather than starve the fit */
-        }
-        for (i = 0; i < n; i++) {
-            uint8_t in = (d[i] <= thr2) ? 1u : 0u;
-            changed += (in != mask[i]) ? 1u : 0u;
-            mask[i] = in;
-        }
-        *sigma = sg;
-        if (changed == 0) {
-            break;
-        }
-        st = flowcal_fit(flow, n, mask, T, opt, wt, kappa2, &next, iterations, eig_work);
-        if (st != FLOWCAL_OK) {
-            return st;
-        }
-        *cw = next;
-    }
-    return FLOWCAL_OK;
-}
-
-/*
- * Final Tukey-weighted IRLS over all samples from the reclassified fit, with the
- * inliers' sigma held fixed, then the mask again at inlier_k sigma. Hard 0/1 weights
- * let a few samples near the band's edge decide the fit, and in weakly conditioned
- * scenes f moves a long way with them (the 25% and 45% outlier cases; true inliers
- * rejected at 2.5 sigma, outliers kept at 2 sigma). A refinement only: on failure, or
- * if it would starve the mask, the reclassified fit and mask stand.
- */
-static void tukey_refine(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                         const flowcal_options *opt, flowcal_weighting wt,
-                         flowcal_real kappa2, flowcal_real sigma, uint8_t *mask,
-                         flowcal_cw *cw, uint32_t *iterations, void *eig_work)
-{
-    flowcal_cw next = *cw;
-    flowcal_real thr2 = opt->inlier_k * opt->inlier_k * sigma * sigma;
-    uint32_t it = 0;
-    size_t i, kept = 0;
-    if (flowcal_fit_robust(flow, n, T, opt, wt, kappa2, sigma, &next, &it, eig_work) !=
-        FLOWCAL_OK) {
-        return;
-    }
-    for (i = 0; i < n; i++) {
-        flowcal_real m[2], md[2];
-        flowcal_normalize_point(T, &flow[i], m, md);
-        kept += (flowcal_distance2(&next, wt, kappa2, m, md) <= thr2) ? 1u : 0u;
-    }
-    if (kept < FLOWCAL_MIN_POINTS) {
-        return;
-    }
-    for (i = 0; i < n; i++) {
-        flowcal_real m[2], md[2];
-        flowcal_normalize_point(T, &flow[i], m, md);
-        mask[i] = (flowcal_distance2(&next, wt, kappa2, m, md) <= thr2) ? 1u : 0u;
-    }
-    *cw = next;
-    *iterations = it; /* the last fit's iterations, as the header says */
-}
-
 /* A standard deviation in the calibration frame divided by its unit, keeping the
  * "not determined" marker. */
 static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
@@ -205,115 +110,153 @@ static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
     return (sd >= FLOWCAL_REAL_MAX) ? FLOWCAL_REAL_MAX : sd / unit;
 }
 
-/*
- * The key parameters refined directly (refine.c) in the calibration frame Tc. With
- * LMedS: Tukey's biweight over all samples (c = 5.5 sigma, as the pair's final refit,
- * sigma from the seed's distances over the inliers), so that the samples at the
- * band's edge do not decide; from the robust seed and, when given, from `alt` (the
- * closed form of the plain fit on all samples), keeping the lower cost: the estimate is
- * the minimum of one robust cost, and two starts find it where one does not. On real
- * flow without gross outliers, LMedS's trimmed start can be poor (docs/tum_results.md);
- * with them, the plain start ends higher. Then the mask again at inlier_k sigma.
- * Without LMedS: least squares on all. sd from least squares on the mask.
- */
-static flowcal_status refine_key(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
-                                 const flowcal_options *opt, flowcal_real kappa2,
-                                 flowcal_real *d, uint8_t *mask, const flowcal_key *alt,
-                                 flowcal_key *key, flowcal_real sd[6], uint32_t *iterations)
+/* Tukey's c for the robust steps, in robust sigmas: 97.3% efficiency at the normal
+ * (4.685, the usual 95%, cost 2.5% RMS focal error without outliers: the gross
+ * outliers are gone by then, the weight only tames the few at the band's edge). */
+#define TUKEY_C FLOWCAL_R(5.5)
+
+/* Robust sigma of the Sampson distances to cw of the samples marked in mask (d: n
+ * reals of scratch), floored at rounding. */
+static flowcal_real masked_sigma(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                                 const flowcal_cw *cw, flowcal_real kappa2,
+                                 const uint8_t *mask, flowcal_real *d)
 {
-    const flowcal_real ct = FLOWCAL_R(5.5);
-    uint32_t it = 0, total = 0;
-    flowcal_status st;
-    if (opt->robust) {
-        const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
-        flowcal_cw cw;
-        flowcal_real sg, thr2, c2, cost = 0;
-        size_t i, ni = 0, kept = 0;
-        flowcal_key_to_cw(key, &cw);
-        for (i = 0; i < n; i++) {
-            if (mask[i]) {
-                flowcal_real m[2], md[2];
-                flowcal_normalize_point(Tc, &flow[i], m, md);
-                d[ni++] = flowcal_distance2(&cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
-            }
-        }
-        sg = flowcal_robust_sigma(flowcal_select(d, ni, ni / 2u), ni);
-        sg = sg > sigma_floor ? sg : sigma_floor;
-        c2 = ct * ct * sg * sg;
-        if (opt->model != FLOWCAL_MODEL_FREE) {
-            /* after sigma: the seed's fdot, noise on constant-focal flow, would widen
-             * sigma until no sample is an outlier */
-            key->fdot = 0;
-        }
-        st = flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
-                            opt->tolerance, key, NULL, &cost, &it);
-        if (st != FLOWCAL_OK) {
-            return st;
-        }
-        total = it;
-        if (alt != NULL) {
-            flowcal_key k2 = *alt;
-            flowcal_real cost2 = 0;
-            if (opt->model != FLOWCAL_MODEL_FREE) {
-                k2.fdot = 0;
-            }
-            if (flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
-                               opt->tolerance, &k2, NULL, &cost2, &it) == FLOWCAL_OK &&
-                cost2 < cost) {
-                *key = k2;
-                total = it;
-            }
-        }
-        flowcal_key_to_cw(key, &cw);
-        thr2 = opt->inlier_k * opt->inlier_k * sg * sg;
-        for (i = 0; i < n; i++) {
+    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
+    flowcal_real sg;
+    size_t i, ni = 0;
+    for (i = 0; i < n; i++) {
+        if (mask[i]) {
             flowcal_real m[2], md[2];
-            flowcal_normalize_point(Tc, &flow[i], m, md);
-            d[i] = flowcal_distance2(&cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
-            kept += (d[i] <= thr2) ? 1u : 0u;
-        }
-        if (kept >= FLOWCAL_MIN_POINTS) {
-            for (i = 0; i < n; i++) {
-                mask[i] = (d[i] <= thr2) ? 1u : 0u;
-            }
+            flowcal_normalize_point(T, &flow[i], m, md);
+            d[ni++] = flowcal_distance2(cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
         }
     }
-    if (opt->model != FLOWCAL_MODEL_FREE) {
-        key->fdot = 0; /* without LMedS (with it, done above) */
+    if (ni < FLOWCAL_MIN_POINTS) {
+        return sigma_floor;
     }
-    /* Least squares on the mask: the whole fit without LMedS; with it, no steps (the
-     * Tukey fit stands: measured 1.01x a fit on the true inliers without outliers
-     * against 1.05x for least squares on the mask), only the normal equations at the
-     * Tukey fit for sd. */
-    st = flowcal_refine(flow, n, mask, Tc, kappa2, opt->model, FLOWCAL_R(0),
-                        opt->robust ? 0u : opt->max_iterations, opt->tolerance, key, sd,
-                        NULL, &it);
-    *iterations = total + it;
-    return st;
+    sg = flowcal_robust_sigma(flowcal_select(d, ni, ni / 2u), ni);
+    return sg > sigma_floor ? sg : sigma_floor;
 }
 
-/* The seed of the refinement from a pair in the calibration frame: the closed form of
- * §5, or for a known f the calibrated-case least squares. */
-static flowcal_status seed_key(const flowcal_cw *cal, const flowcal_options *opt,
+/* mask = the samples within thr2 of cw, unless that would leave fewer than
+ * FLOWCAL_MIN_POINTS (then the mask stands). */
+static void classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                     const flowcal_cw *cw, flowcal_real kappa2, flowcal_real thr2,
+                     flowcal_real *d, uint8_t *mask)
+{
+    size_t i, kept = 0;
+    for (i = 0; i < n; i++) {
+        flowcal_real m[2], md[2];
+        flowcal_normalize_point(T, &flow[i], m, md);
+        d[i] = flowcal_distance2(cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
+        kept += (d[i] <= thr2) ? 1u : 0u;
+    }
+    if (kept >= FLOWCAL_MIN_POINTS) {
+        for (i = 0; i < n; i++) {
+            mask[i] = (d[i] <= thr2) ? 1u : 0u;
+        }
+    }
+}
+
+/* The Tukey refinement of one start (c2 = (TUKEY_C sigma)^2, over all samples); its
+ * final cost into *cost. */
+static flowcal_status refine_start(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
+                                   const flowcal_options *opt, flowcal_real kappa2,
+                                   flowcal_real c2, flowcal_key *key, flowcal_real *cost,
+                                   uint32_t *iterations)
+{
+    if (opt->model != FLOWCAL_MODEL_FREE) {
+        key->fdot = 0; /* the seed's fdot is noise on constant-focal flow */
+    }
+    return flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
+                          opt->tolerance, key, NULL, cost, iterations);
+}
+
+/* The standard deviations: the normal equations of least squares on the mask at key
+ * (no steps with LMedS: the Tukey fit stands, measured 1.01x a fit on the true inliers
+ * without outliers against 1.05x for least squares on the mask); without LMedS the
+ * whole fit, least squares on all samples. */
+static flowcal_status finish_key(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
+                                 const flowcal_options *opt, flowcal_real kappa2,
+                                 const uint8_t *mask, flowcal_key *key, flowcal_real sd[6],
+                                 uint32_t *iterations)
+{
+    if (opt->model != FLOWCAL_MODEL_FREE) {
+        key->fdot = 0;
+    }
+    return flowcal_refine(flow, n, mask, Tc, kappa2, opt->model, FLOWCAL_R(0),
+                          opt->robust ? 0u : opt->max_iterations, opt->tolerance, key, sd,
+                          NULL, iterations);
+}
+
+/* The calibration frame: the normalised one (scale s, time unit tau, where every
+ * quantity is O(1)) centred on the principal point, m'' = s (m - c); and the noise
+ * ratio squared there. The refinement works in it, with Sampson distances whatever
+ * the estimator. */
+static void calib_frame(const flowcal_norm *T, const flowcal_options *opt,
+                        flowcal_norm *Tc, flowcal_real *ks2)
+{
+    *Tc = *T;
+    Tc->mx = opt->cx;
+    Tc->my = opt->cy;
+    *ks2 = opt->noise_ratio * T->tau * opt->noise_ratio * T->tau;
+}
+
+/* The seed of the refinement from a pair in normalised coordinates: the closed form
+ * of §5 in the calibration frame, or for a known f the calibrated-case least squares. */
+static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
                                const flowcal_norm *T, const flowcal_flow *flow, size_t n,
                                const uint8_t *use, flowcal_key *key)
 {
+    flowcal_real Hc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    flowcal_cw cal;
     flowcal_status st;
+    Hc[2] = T->s * (opt->cx - T->mx);
+    Hc[5] = T->s * (opt->cy - T->my);
+    flowcal_cw_transform(cw, Hc, FLOWCAL_R(1), &cal);
     if (opt->model == FLOWCAL_MODEL_KNOWN_FOCAL) {
-        return flowcal_known_focal_seed(cal, opt->focal * T->s, opt->degeneracy_tol, key);
+        return flowcal_known_focal_seed(&cal, opt->focal * T->s, opt->degeneracy_tol, key);
     }
-    st = flowcal_calibrate_reduced(cal, opt->degeneracy_tol, key);
+    st = flowcal_calibrate_reduced(&cal, opt->degeneracy_tol, key);
     if (st == FLOWCAL_ERR_NO_REAL_FOCAL && opt->refine) {
         /* f^2 <= 0 is noise more often than geometry (the peers answer 48-94% of
          * these scenes to 50%): seed from a grid of f, and let the refinement and
          * its f_sigma decide. The other conditions of §5 are geometry, and stand. */
-        flowcal_norm Tc = *T;
-        flowcal_real ks2 = opt->noise_ratio * T->tau * opt->noise_ratio * T->tau;
-        Tc.mx = opt->cx;
-        Tc.my = opt->cy;
-        st = flowcal_focal_grid_seed(flow, n, use, &Tc, ks2, cal, opt->degeneracy_tol, key);
+        flowcal_norm Tc;
+        flowcal_real ks2;
+        calib_frame(T, opt, &Tc, &ks2);
+        st = flowcal_focal_grid_seed(flow, n, use, &Tc, ks2, &cal, opt->degeneracy_tol, key);
     }
     return st;
+}
+
+/* The fit on the inliers. With the refinement after it, it only has to seed the
+ * closed form: a few IRLS steps (FIT_STEPS) from J1 do that, and the refinement
+ * minimises the same Sampson distances over theta; without it, IRLS to convergence. */
+#define FIT_STEPS 3u
+static flowcal_status fit_inliers(const flowcal_flow *flow, size_t n, const uint8_t *mask,
+                                  const flowcal_norm *T, const flowcal_options *opt,
+                                  flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
+                                  uint32_t *iterations, void *eig_work)
+{
+    flowcal_options o = *opt;
+    if (o.refine && o.max_iterations > FIT_STEPS) {
+        o.max_iterations = FIT_STEPS;
+    }
+    return flowcal_fit(flow, n, mask, T, &o, wt, kappa2, cw, iterations, eig_work);
+}
+
+/* The plain fit on all samples, the second start: as fit_inliers() without a mask. */
+static flowcal_status fit_all(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                              const flowcal_options *opt, flowcal_weighting wt,
+                              flowcal_real kappa2, flowcal_cw *cw, uint32_t *iterations,
+                              void *eig_work)
+{
+    flowcal_options o = *opt;
+    if (o.max_iterations > FIT_STEPS) {
+        o.max_iterations = FIT_STEPS;
+    }
+    return flowcal_fit(flow, n, NULL, T, &o, wt, kappa2, cw, iterations, eig_work);
 }
 
 flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
@@ -322,9 +265,11 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              flowcal_real *depth, flowcal_real *points)
 {
     flowcal_options opt;
-    flowcal_norm T;
+    flowcal_norm T = {0, 0, 1, 1};
     flowcal_cw cw, pix, cal;
-    flowcal_key key, alt;
+    flowcal_key key;
+    flowcal_norm Tc;
+    flowcal_real ks2 = 0, sigma_c = 0;
     flowcal_calibration calib;
     flowcal_real *scratch, sigma = 0, kappa2;
     flowcal_weighting wt;
@@ -333,7 +278,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     uintptr_t base;
     size_t need, i, pad;
     flowcal_real sd[6] = {0, 0, 0, 0, 0, 0};
-    int mask_set = 0, refined = 0, have_alt = 0;
+    int mask_set = 0, refined = 0, robust_ok;
     uint32_t samples = 0, iterations = 0, refine_it = 0;
     void *eig_work;
 
@@ -405,7 +350,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK) {
         if (opt.robust) {
             flowcal_lmeds_out lm;
-            st = flowcal_lmeds(flow, n, &T, &opt, wt, kappa2, scratch, mask, &lm, eig_work);
+            st = flowcal_lmeds(flow, n, &T, &opt, wt, kappa2, scratch, mask, &lm);
             samples = lm.samples;
             sigma = lm.sigma;
             cw = lm.cw;
@@ -434,65 +379,72 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         kappa2 = (wt == FLOWCAL_W_PAPER) ? FLOWCAL_R(1)
                                           : opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
     }
+    calib_frame(&T, &opt, &Tc, &ks2);
+    robust_ok = (st == FLOWCAL_OK); /* what follows may fail and be rescued */
     if (st == FLOWCAL_OK) {
-        st = flowcal_fit(flow, n, mask, &T, &opt, wt, kappa2, &cw, &iterations, eig_work);
-    }
-    if (st == FLOWCAL_OK && opt.robust && opt.reclassify) {
-        st = reclassify(flow, n, &T, &opt, wt, kappa2, scratch, mask, &cw, &sigma,
-                        &iterations, eig_work);
-    }
-    if (st == FLOWCAL_OK && opt.robust && opt.reclassify) {
-        tukey_refine(flow, n, &T, &opt, wt, kappa2, sigma, mask, &cw, &iterations,
-                     eig_work);
+        st = fit_inliers(flow, n, mask, &T, &opt, wt, kappa2, &cw, &iterations, eig_work);
     }
     if (st == FLOWCAL_OK) {
-        /* Calibrate with the principal point at the origin but keep the normalised
-         * scale s and time unit tau, where every quantity is O(1): m'' = s (m - c). */
-        flowcal_real Hc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-        Hc[2] = T.s * (opt.cx - T.mx);
-        Hc[5] = T.s * (opt.cy - T.my);
-        flowcal_cw_transform(&cw, Hc, FLOWCAL_R(1), &cal);
-        st = seed_key(&cal, &opt, &T, flow, n, mask, &key);
-        if (opt.robust && opt.reclassify && opt.refine) {
-            /* the second start of refine_key(): the plain fit on all samples; the only
-             * one when the robust fit has no closed form (f^2 < 0 and the like) */
-            flowcal_cw all;
-            uint32_t it = 0;
-            if (flowcal_fit(flow, n, NULL, &T, &opt, wt, kappa2, &all, &it, eig_work) ==
-                FLOWCAL_OK) {
-                flowcal_cw_transform(&all, Hc, FLOWCAL_R(1), &cal);
-                have_alt = seed_key(&cal, &opt, &T, flow, n, NULL, &alt) == FLOWCAL_OK;
-            }
-            if (st != FLOWCAL_OK && have_alt) {
-                key = alt;
-                have_alt = 0;
-                st = FLOWCAL_OK;
-            }
+        st = seed_key(&cw, &opt, &T, flow, n, mask, &key);
+    }
+    if (robust_ok && opt.refine && opt.robust) {
+        /* Two starts of the Tukey refinement, the lower cost wins: the robust fit's
+         * and the plain fit's on all samples (on real flow without gross outliers the
+         * trimmed start can end in a worse basin, or have no closed form, where the
+         * plain one calibrates; with gross outliers the plain start ends higher).
+         * sigma from the first start's distances over the inliers. */
+        flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, cost2 = 0;
+        flowcal_key k2;
+        flowcal_cw all, kc;
+        uint32_t it2 = 0;
+        int have1 = (st == FLOWCAL_OK), have2;
+        if (have1) {
+            flowcal_key_to_cw(&key, &kc);
+            sigma_c = masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
+            c2 = TUKEY_C * TUKEY_C * sigma_c * sigma_c;
+            have1 = refine_start(flow, n, &Tc, &opt, ks2, c2, &key, &cost, &refine_it) ==
+                    FLOWCAL_OK;
+        }
+        have2 = fit_all(flow, n, &T, &opt, wt, kappa2, &all, &it2, eig_work) == FLOWCAL_OK &&
+                seed_key(&all, &opt, &T, flow, n, NULL, &k2) == FLOWCAL_OK;
+        if (have2 && !(c2 > 0)) {
+            flowcal_key_to_cw(&k2, &kc);
+            sigma_c = masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
+            c2 = TUKEY_C * TUKEY_C * sigma_c * sigma_c;
+        }
+        if (have2) {
+            have2 = refine_start(flow, n, &Tc, &opt, ks2, c2, &k2, &cost2, &it2) ==
+                    FLOWCAL_OK && (!have1 || cost2 < cost);
+        }
+        if (have2) {
+            key = k2;
+            refine_it = it2;
+        }
+        st = (have1 || have2) ? FLOWCAL_OK : (st != FLOWCAL_OK ? st : FLOWCAL_ERR_TOO_FEW_INLIERS);
+        if (st == FLOWCAL_OK) {
+            flowcal_key_to_cw(&key, &kc);
+            classify(flow, n, &Tc, &kc, ks2, opt.inlier_k * opt.inlier_k * sigma_c * sigma_c,
+                     scratch, mask);
         }
     }
     if (st == FLOWCAL_OK && opt.refine) {
-        /* The calibration frame: the normalised one, centred on the principal point.
-         * The refinement minimises Sampson distances whatever the estimator. */
-        flowcal_norm Tc = T;
-        flowcal_real ks2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
-        Tc.mx = opt.cx;
-        Tc.my = opt.cy;
-        st = refine_key(flow, n, &Tc, &opt, ks2, scratch, mask, have_alt ? &alt : NULL, &key,
-                        sd, &refine_it);
-        if (st == FLOWCAL_OK && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
-            !(FLOWCAL_R(2) * sd[0] < key.f)) {
-            /* f - 2 sd <= 0: an answer for f would be a number the data do not hold
-             * (measured on real flow: such answers were off by 50-95%) */
-            st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
-        }
-        if (st == FLOWCAL_OK) {
-            /* the pair the refined parameters define, back in pixels */
-            flowcal_real Hp[9];
-            flowcal_key_to_cw(&key, &cal);
-            flowcal_normalize_matrix(&Tc, Hp);
-            flowcal_cw_transform(&cal, Hp, T.tau, &pix);
-            refined = 1;
-        }
+        uint32_t it = 0;
+        st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it);
+        refine_it += it;
+    }
+    if (st == FLOWCAL_OK && opt.refine && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
+        !(FLOWCAL_R(2) * sd[0] < key.f)) {
+        /* f - 2 sd <= 0: an answer for f would be a number the data do not hold
+         * (measured on real flow: such answers were off by 50-95%) */
+        st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
+    }
+    if (st == FLOWCAL_OK && opt.refine) {
+        /* the pair the refined parameters define, back in pixels */
+        flowcal_real Hp[9];
+        flowcal_key_to_cw(&key, &cal);
+        flowcal_normalize_matrix(&Tc, Hp);
+        flowcal_cw_transform(&cal, Hp, T.tau, &pix);
+        refined = 1;
     }
     if (st == FLOWCAL_OK) {
         /* f'' = s f, fdot'' = s tau fdot, omega'' = tau omega (time unit tau). */

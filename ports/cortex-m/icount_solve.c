@@ -175,7 +175,7 @@ int main(void)
         goto stage_failed;
     }
     kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
-    MEASURE(b, st = flowcal_lmeds(g_flow, n, &T, &opt, wt, kappa2, g_scratch, g_mask, &lm, NULL));
+    MEASURE(b, st = flowcal_lmeds(g_flow, n, &T, &opt, wt, kappa2, g_scratch, g_mask, &lm));
     if (st != FLOWCAL_OK) {
         goto stage_failed;
     }
