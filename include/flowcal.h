@@ -150,10 +150,10 @@ typedef struct flowcal_options {
                                      worst-case time is about max_samples x (one
                                      seven-point solve + n distances) */
     flowcal_real inlier_k;        /* outlier beyond inlier_k robust sigmas (default 2.5) */
-    int reclassify;               /* 1 = local optimisation inside LMedS, then
-                                     reclassify with the refined fit, refit and a
-                                     Tukey-weighted final refit (default 1); 0 = the
-                                     paper's plain LMedS and one refit */
+    int reclassify;               /* 1 = local optimisation of the LMedS fit
+                                     (LO-RANSAC: two rounds for each new best, to
+                                     convergence on the final one; default); 0 = the
+                                     paper's plain LMedS */
     /* The key parameters themselves. */
     flowcal_model model;          /* default FLOWCAL_MODEL_FREE */
     flowcal_real focal;           /* f in pixels for FLOWCAL_MODEL_KNOWN_FOCAL (> 0);
@@ -231,9 +231,13 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
 
 /*
  * Estimates pi(C, W), the key parameters and (optionally) the structure from n flow
- * samples: normalise -> LMedS (if opt->robust) -> IRLS / J1 on the inliers -> enforce
- * the cubic constraint -> de-normalise -> calibrate (eqs. 15-17) -> choose the sign of
- * v that puts the scene in front of the camera (§6).
+ * samples: normalise -> LMedS over seven-point samples with local optimisation (if
+ * opt->robust) -> J1 and IRLS on the inliers (eq. 13 enforced) -> calibrate in closed
+ * form (eqs. 15-17) -> refine (f, fdot, omega, v) by Levenberg-Marquardt with Tukey's
+ * loss over all samples, from the robust fit and from the plain fit on all samples,
+ * the lower cost winning (if opt->refine) -> choose the sign of v that puts the scene
+ * in front of the camera (§6). The cost of each stage is listed at the top of
+ * src/solve.c; the worst case is bounded by opt->max_samples and max_iterations.
  *
  *   flow       n samples (read only)
  *   opt        options, or NULL for the defaults
