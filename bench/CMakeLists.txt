@@ -81,3 +81,10 @@ if(VALGRIND_INCLUDE)
   target_compile_definitions(flowcal_bench_eigenpipe PRIVATE BENCH_HAVE_CALLGRIND=1)
   target_include_directories(flowcal_bench_eigenpipe PRIVATE ${VALGRIND_INCLUDE})
 endif()
+
+# solve_time: CPU time per point of the robust solve (issue 13's host target)
+add_executable(flowcal_solve_time solve_time.c ${FL_ROOT}/tests/scene.c)
+target_include_directories(flowcal_solve_time PRIVATE ${FL_ROOT}/tests)
+target_link_libraries(flowcal_solve_time PRIVATE flowcal_b m)
+set_target_properties(flowcal_solve_time PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+                      C_EXTENSIONS OFF)

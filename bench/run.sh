@@ -15,6 +15,10 @@ cmake --build build-bench -j2 >/dev/null
 ./build-bench/flowcal_bench > "$OUT/bench.md"
 ./build-bench/flowcal_bench --accuracy 100 > "$OUT/accuracy.md"
 ./build-bench/flowcal_bench_eigenpipe > "$OUT/bench_eigenpipe.md"
+# CPU time per point of the robust solve (issue 13's host target)
+for n in 200 1000 10000 100000; do
+  ./build-bench/flowcal_solve_time $n $([ $n -ge 10000 ] && echo 4 || echo 20)
+done > "$OUT/solve_time.txt"
 # instruction counts of one robust solve, 25% outliers, seeds 1..7, n = 200 and 1000
 for n in 200 1000; do
   for seed in 1 2 3 4 5 6 7; do

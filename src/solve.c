@@ -19,7 +19,7 @@
  *      equations on the mask for the standard deviations (refine.c)
  *   7. reconstruct: depths and the sign of v (§6)        1 pass
  *
- * Total 8.6 M / 54 M (was 17.3 M / 104 M for seed 4 at cbff415).
+ * Total 8.6 M / 54 M (23.6 M / 114.5 M for the same seeds at cbff415).
  */
 #include "flowcal_internal.h"
 
