@@ -143,19 +143,25 @@ build_all() {
         exit 1
     fi
 }
-test_all() {
-    for name in "$@"; do
+test_all() { # NAME... [-- CTEST-ARGS...]
+    names=""
+    while [ $# -gt 0 ] && [ "$1" != "--" ]; do names="$names $1"; shift; done
+    [ $# -gt 0 ] && shift
+    for name in $names; do
         echo "-- ctest $name"
-        ctest --test-dir "$out/$name" --output-on-failure -j "$jobs"
+        ctest --test-dir "$out/$name" --output-on-failure -j "$jobs" "$@"
     done
 }
 
 # gcc, both real types, with the Eigen oracle; the same with the LAPACKE eigen-solver
-# backend (the whole suite again, oracle included).
+# backend (the whole suite again, oracle included). The oracle (the only C++) is built
+# without debug information: its one file takes 3.5 CPU minutes to compile with -g and
+# 2.7 without, and it prints the worst seed of any failure to debug from.
 section "gcc double + float, gcc + LAPACKE double + float (with the oracle)"
+nog="-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -DNDEBUG"
 for real in double float; do
-    CC=gcc CXX=g++ configure "gcc-$real" -DFLOWCAL_REAL=$real
-    CC=gcc CXX=g++ configure "lapacke-$real" -DFLOWCAL_REAL=$real \
+    CC=gcc CXX=g++ configure "gcc-$real" -DFLOWCAL_REAL=$real "$nog"
+    CC=gcc CXX=g++ configure "lapacke-$real" -DFLOWCAL_REAL=$real "$nog" \
         -DFLOWCAL_EIGENSOLVER=lapacke
 done
 build_all gcc-double gcc-float lapacke-double lapacke-float
@@ -166,14 +172,22 @@ test_all gcc-double gcc-float lapacke-double lapacke-float
 # build and a gcc sanitizer build were each a full suite more, for nothing that these
 # do not catch). No oracle: it checks the kernels' arithmetic, which the gcc builds
 # above cover, and it is the slowest thing to compile.
+# The instrumented library has the sanitizers' own writable data and references, so the
+# symbol test runs there on a plain clang build of the library alone.
 section "clang + ASan/UBSan double + float"
 san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 for real in double float; do
     CC=clang CXX=clang++ configure "clang-asan-$real" -DFLOWCAL_REAL=$real \
         -DFLOWCAL_ORACLE=OFF -DCMAKE_C_FLAGS="$san" -DCMAKE_EXE_LINKER_FLAGS="$san"
+    CC=clang configure "clang-lib-$real" -DFLOWCAL_REAL=$real -DBUILD_TESTING=OFF \
+        -DFLOWCAL_BUILD_TOOLS=OFF
 done
-build_all clang-asan-double clang-asan-float
-test_all clang-asan-double clang-asan-float
+build_all clang-asan-double clang-asan-float clang-lib-double clang-lib-float
+test_all clang-asan-double clang-asan-float -- -E '^symbols$'
+for real in double float; do
+    echo "-- symbols, clang $real"
+    sh "$root/tests/check_symbols.sh" nm "$out/clang-lib-$real/libflowcal-$real.a"
+done
 
 # The Eigen oracle's per-kernel lines, from the runs above (ctest keeps their output).
 section "oracle figures"
