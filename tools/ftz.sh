@@ -145,16 +145,17 @@ done
 
 if [ "${FTZ_TARGET:-1}" != 0 ]; then
     say "=== target: ports/ci.sh m4f-fz m7-fz compare-fz (FPSCR.FZ = 1, DN = 1 under QEMU)"
+    mkdir -p "$base-port-ci"
     FLOWCAL_PORT_BUILD="$base-port" FLOWCAL_PORT_CONFIGS="m4f-fz m7-fz compare-fz" sh ports/ci.sh \
-        >"$base-port.log" 2>&1
+        >"$base-port-ci/ci.log" 2>&1
     rc=$?
     grep -E 'fpu_mode:|ftz_cases: .*(changed|FAIL)|worst rel. error|tests passed|tests failed|bit-identical' \
-        "$base-port.log" | sed 's/^/  /'
+        "$base-port-ci/ci.log" | sed 's/^/  /'
     for c in m4f-fz m7-fz compare-fz; do
-        line=$(grep -E "^(PASS|FAIL) +$c " "$base-port.log" | tail -n 1)
+        line=$(grep -E "^(PASS|FAIL) +$c " "$base-port-ci/ci.log" | tail -n 1)
         case $line in
             PASS*) record PASS "target $c, FPSCR.FZ+DN" "${line#PASS  }" ;;
-            *) record FAIL "target $c, FPSCR.FZ+DN" "${line:-no result}; $base-port.log" ;;
+            *) record FAIL "target $c, FPSCR.FZ+DN" "${line:-no result}; $base-port-ci/ci.log" ;;
         esac
     done
     [ $rc -eq 0 ] || failed=1
