@@ -207,16 +207,26 @@ FLOWCAL_SA_DIR="$out/sa" sh "$root/tools/static_analysis.sh"
 section "fuzz"
 FUZZ_BUILD="$out/fuzz" sh "$root/tools/fuzz.sh" "${FLOWCAL_FUZZ_SECONDS:-60}"
 
-# valgrind memcheck over every unit test (gcc, double), $jobs at a time: it finds reads
-# of uninitialised memory, which the sanitizers above do not.
+# valgrind memcheck over the unit tests (gcc, double), $jobs at a time, the longest
+# first: it finds reads of uninitialised memory, which the sanitizers above do not.
+# Not test_accuracy: it repeats the same code over hundreds of scenes for its
+# statistics, and without it the rest of the suite covers the same lines of src/ (96.4%)
+# and all but one of its branches (measured with gcov at 6aa8770), while under memcheck
+# it was the longest part of the whole check (727 s at a load of 3-4).
 section "valgrind memcheck"
-ls "$out"/gcc-double/tests/test_* | xargs -P "$jobs" -n 1 sh -c '
+mkdir -p "$out/memcheck"
+{
+    echo "$out/gcc-double/tests/test_refine"
+    ls "$out"/gcc-double/tests/test_* | grep -v -e '/test_refine$' -e '/test_accuracy$' \
+        -e '\.[^/]*$'
+} | logs="$out/memcheck" xargs -P "$jobs" -n 1 sh -c '
     t0=$(date +%s)
+    log="$logs/$(basename "$0").log"
     if valgrind --quiet --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=all \
-            "$0" >/dev/null 2>"$0.memcheck.log"; then
+            "$0" >/dev/null 2>"$log"; then
         echo "memcheck clean: $(basename "$0") ($(( $(date +%s) - t0 )) s)"
     else
-        cat "$0.memcheck.log"
+        cat "$log"
         echo "memcheck FAILED: $(basename "$0")"
         exit 255
     fi'
