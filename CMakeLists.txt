@@ -30,6 +30,7 @@ set(FLOWCAL_SOURCES
   src/constraint.c
   src/cubic.c
   src/seven_point.c
+  src/robust.c
   src/lmeds.c
   src/irls.c
   src/calibrate.c

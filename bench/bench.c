@@ -145,8 +145,8 @@ static void run_lmeds(void *p)
 {
     stage_ctx *c = (stage_ctx *)p;
     flowcal_lmeds_out lm;
-    c->st = flowcal_lmeds(c->flow, c->n, &c->T, &c->opt, FLOWCAL_W_SAMPSON, c->kappa2,
-                          c->scratch, c->mask_work, &lm);
+    flowcal_ctx cx = {c->flow, c->n, c->T, FLOWCAL_W_SAMPSON, c->kappa2, &c->opt, NULL};
+    c->st = flowcal_lmeds(&cx, c->scratch, c->mask_work, &lm);
     sink = (double)lm.median;
 }
 
@@ -155,8 +155,8 @@ static void run_fit(void *p)
     stage_ctx *c = (stage_ctx *)p;
     flowcal_cw cw;
     uint32_t it;
-    c->st = flowcal_fit(c->flow, c->n, c->mask, &c->T_in, &c->opt, FLOWCAL_W_SAMPSON,
-                        c->kappa2_in, &cw, &it, NULL);
+    flowcal_ctx cx = {c->flow, c->n, c->T_in, FLOWCAL_W_SAMPSON, c->kappa2_in, &c->opt, NULL};
+    c->st = flowcal_fit(&cx, c->mask, c->opt.max_iterations, &cw, &it);
     sink = (double)cw.w[0] + it;
 }
 
@@ -248,6 +248,7 @@ static void ctx_free(stage_ctx *c)
 static int ctx_prepare(stage_ctx *c, const flowcal_flow *flow, const scene *s)
 {
     flowcal_lmeds_out lm;
+    flowcal_ctx cx;
     flowcal_key key;
     flowcal_real Hc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     uint32_t it;
@@ -260,8 +261,14 @@ static int ctx_prepare(stage_ctx *c, const flowcal_flow *flow, const scene *s)
         return 1;
     }
     c->kappa2 = c->T.tau * c->T.tau;
-    if (c->n >= 8 && flowcal_lmeds(flow, c->n, &c->T, &c->opt, FLOWCAL_W_SAMPSON,
-                                   c->kappa2, c->scratch, c->mask, &lm) != FLOWCAL_OK) {
+    cx.flow = flow;
+    cx.n = c->n;
+    cx.T = c->T;
+    cx.wt = FLOWCAL_W_SAMPSON;
+    cx.kappa2 = c->kappa2;
+    cx.opt = &c->opt;
+    cx.eig_work = NULL;
+    if (c->n >= 8 && flowcal_lmeds(&cx, c->scratch, c->mask, &lm) != FLOWCAL_OK) {
         return 2;
     }
     c->cw_lmeds = lm.cw;
@@ -269,8 +276,9 @@ static int ctx_prepare(stage_ctx *c, const flowcal_flow *flow, const scene *s)
         return 3;
     }
     c->kappa2_in = c->T_in.tau * c->T_in.tau;
-    if (flowcal_fit(flow, c->n, c->mask, &c->T_in, &c->opt, FLOWCAL_W_SAMPSON,
-                    c->kappa2_in, &c->cw_fit, &it, NULL) != FLOWCAL_OK) {
+    cx.T = c->T_in;
+    cx.kappa2 = c->kappa2_in;
+    if (flowcal_fit(&cx, c->mask, c->opt.max_iterations, &c->cw_fit, &it) != FLOWCAL_OK) {
         return 4;
     }
     (void)flowcal_normal_matrix(flow, c->n, c->mask, &c->T_in, &c->cw_fit,

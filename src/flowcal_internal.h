@@ -2,13 +2,24 @@
  * flowcal_internal.h - the stages of the pipeline and what passes between them.
  * Not installed. Each stage lives in the .c file named after it; data flows one way:
  *   normalize -> lmeds (seven_point, cubic) -> irls (normal_matrix, jacobi, constraint)
- *   -> calibrate -> reconstruct, joined by solve.c.
+ *   -> calibrate -> refine -> reconstruct, joined by solve.c; robust.c (select and the
+ *   robust scale) is used by normalize, lmeds and solve and uses none of them.
  */
 #ifndef FLOWCAL_INTERNAL_H
 #define FLOWCAL_INTERNAL_H
 
 #include "flowcal.h"
 #include "flowcal_port.h"
+
+/* sqrt 2 and 1/sqrt 2: the 9-vector's off-diagonal factors, Hartley's mean distance
+ * and the median speed of the normalisation. */
+#define FLOWCAL_SQRT2 FLOWCAL_R(1.41421356237309504880)
+#define FLOWCAL_RSQRT2 FLOWCAL_R(0.70710678118654752440)
+
+/* Tukey's c for the robust steps, in robust sigmas: 97.3% efficiency at the normal
+ * (4.685, the usual 95%, cost 2.5% RMS focal error without outliers: the gross
+ * outliers are gone by then, the weight only tames the few at the band's edge). */
+#define FLOWCAL_TUKEY_C FLOWCAL_R(5.5)
 
 /*
  * pi(C, W) in the paper's coordinates (§4): c = (c11, c12, c13, c22, c23, c33) of the
@@ -118,6 +129,22 @@ flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
 flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
                               flowcal_real evec[81], void *work);
 
+/* ---- What the fitting stages share ---- */
+
+/* The data as the fitting stages see them, passed first to each (as littlefs passes
+ * lfs_t): the samples, their normalisation, the distance and the noise ratio squared
+ * in those units, the options, and the eigen-solver's FLOWCAL_EIGEN_WORKSPACE bytes
+ * (may be NULL for Jacobi). */
+typedef struct flowcal_ctx {
+    const flowcal_flow *flow;
+    size_t n;
+    flowcal_norm T;
+    flowcal_weighting wt;
+    flowcal_real kappa2;
+    const flowcal_options *opt;
+    void *eig_work;
+} flowcal_ctx;
+
 /* ---- constraint.c: the cubic constraint w^T C w = 0 (eq. 13, §7.3) ---- */
 
 /* w^T C w, the cubic form of eq. (13). */
@@ -141,14 +168,8 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
  * space that satisfy eq. (13). Returns their number; 0 for a rank-deficient sample. */
 int flowcal_seven_point(const flowcal_real rows[63], flowcal_cw out[3]);
 
-/* ---- lmeds.c: seeded least median of squares (§7.6) ---- */
+/* ---- robust.c: robust scale and the inlier test ---- */
 
-/* Portable PRNG (xorshift32): the same sequence on every platform and real type. */
-uint32_t flowcal_rand(uint32_t *state);
-/* Seven distinct indices in [0, n), by Floyd's algorithm (exactly seven draws). */
-void flowcal_sample7(uint32_t *state, size_t n, uint32_t idx[7]);
-/* m = ceil(log(1 - P) / log(1 - (1 - eps)^7)), capped to [1, cap] (§7.6). */
-uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap);
 /* k-th smallest of a[0..n-1] (k < n), reordering a; iterative, no recursion. */
 flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k);
 /* Smallest sigma the robust steps use, in normalised units, for the noise ratio^2 in
@@ -157,6 +178,31 @@ flowcal_real flowcal_sigma_floor(flowcal_real kappa2);
 /* Robust sigma = 1.4826 (1 + 5 / (n - 7)) sqrt(median), §7.6. */
 flowcal_real flowcal_robust_sigma(flowcal_real median, size_t n);
 
+/* Sigma of the inliers alone: the samples within k2 (inlier_k^2) of the sigma from
+ * the h-th squared distance `median`, then sigma from their median, less `skip` zero
+ * distances a seven-point fit has on its own sample. d is reordered, its values kept. */
+flowcal_real flowcal_band_sigma(flowcal_real *d, size_t n, flowcal_real median,
+                                flowcal_real k2, flowcal_real sigma_floor, size_t skip);
+/* Robust sigma of the Sampson distances to cw (frame T, noise ratio^2 kappa2) of the
+ * samples marked in mask; d: n reals of scratch. Floored at rounding. */
+flowcal_real flowcal_masked_sigma(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                                  const flowcal_cw *cw, flowcal_real kappa2,
+                                  const uint8_t *mask, flowcal_real *d);
+/* mask = the samples whose squared Sampson distance to cw is within thr2 (d gets the
+ * distances), unless that would leave fewer than FLOWCAL_MIN_POINTS: then the mask
+ * stands. */
+void flowcal_classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                      const flowcal_cw *cw, flowcal_real kappa2, flowcal_real thr2,
+                      flowcal_real *d, uint8_t *mask);
+
+/* ---- lmeds.c: seeded least median of squares (§7.6) ---- */
+
+/* Portable PRNG (xorshift32): the same sequence on every platform and real type. */
+uint32_t flowcal_rand(uint32_t *state);
+/* Seven distinct indices in [0, n), by Floyd's algorithm (exactly seven draws). */
+void flowcal_sample7(uint32_t *state, size_t n, uint32_t idx[7]);
+/* m = ceil(log(1 - P) / log(1 - (1 - eps)^7)), capped to [1, cap] (§7.6). */
+uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap);
 typedef struct flowcal_lmeds_out {
     flowcal_cw cw;          /* the LMedS fit, normalised coordinates */
     flowcal_real median;    /* its median squared distance */
@@ -166,48 +212,29 @@ typedef struct flowcal_lmeds_out {
 
 /* LMedS over seven-point samples, then marks mask[i] = 1 for the inliers (distance
  * <= opt->inlier_k sigma). scratch: n reals. */
-flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                             const flowcal_options *opt, flowcal_weighting wt,
-                             flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
+flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mask,
                              flowcal_lmeds_out *out);
 
 /* ---- irls.c: J1 and iteratively reweighted least squares (§7.2, §7.5) ---- */
 
 /* Fits cw (normalised coordinates) to the samples with bit 0 of use[i] set (all when
- * use is NULL; other bits are free for the caller): J1, then IRLS unless
- * opt->estimator is FLOWCAL_EST_J1, enforcing eq. (13) after every step. */
-flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                           const flowcal_norm *T, const flowcal_options *opt,
-                           flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
-                           uint32_t *iterations, void *eig_work);
+ * use is NULL; other bits are free for the caller): J1, then at most max_steps IRLS
+ * steps unless opt->estimator is FLOWCAL_EST_J1, enforcing eq. (13) after every step;
+ * *iterations (may be NULL) gets the IRLS steps taken. */
+flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t max_steps,
+                           flowcal_cw *cw, uint32_t *iterations);
 
 /* One IRLS step: the pair that minimises the distances weighted by `weights` (J1 when
  * weights is NULL), eq. (13) enforced. */
-flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                                const flowcal_norm *T, const flowcal_options *opt,
-                                flowcal_weighting wt, flowcal_real kappa2,
-                                const flowcal_cw *weights, flowcal_cw *cw,
-                                void *eig_work);
+flowcal_status flowcal_fit_step(const flowcal_ctx *cx, const uint8_t *use,
+                                const flowcal_cw *weights, flowcal_cw *cw);
 
 /* One IRLS step from a nearby estimate `start` (its weights, and the start of the
  * eigenvector): the smallest eigenvector by inverse iteration instead of a full
  * eigen-solve, eq. (13) enforced. No degeneracy test (a caller that needs one runs
  * flowcal_fit_step() first); c2 > 0 adds Tukey's biweight as flowcal_weight(). */
-flowcal_status flowcal_fit_step_warm(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                                     const flowcal_norm *T, flowcal_weighting wt,
-                                     flowcal_real kappa2, flowcal_real c2,
-                                     const flowcal_cw *start, flowcal_cw *cw);
-
-/* Robust refit from an initial cw (the refit on the LMedS inliers): IRLS over all n
- * samples whose weights are the Sampson weights times Tukey's biweight with c = 5.5
- * sigma, sigma fixed (the inliers' robust sigma), so that a sample at the edge of the
- * band neither counts fully nor flips the fit in or out. A redescending M-step with
- * the scale fixed from a high-breakdown start, as in Yohai's MM-estimator (1987). */
-flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
-                                  const flowcal_norm *T, const flowcal_options *opt,
-                                  flowcal_weighting wt, flowcal_real kappa2,
-                                  flowcal_real sigma, flowcal_cw *cw,
-                                  uint32_t *iterations, void *eig_work);
+flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
+                                     flowcal_real c2, const flowcal_cw *start, flowcal_cw *cw);
 
 /* ---- calibrate.c: closed-form self-calibration (§5) ---- */
 

@@ -158,13 +158,12 @@ static int inverse_iteration(const flowcal_real M[81], flowcal_real e[9])
     return 1;
 }
 
-flowcal_status flowcal_fit_step_warm(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                                     const flowcal_norm *T, flowcal_weighting wt,
-                                     flowcal_real kappa2, flowcal_real c2,
-                                     const flowcal_cw *start, flowcal_cw *cw)
+flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
+                                     flowcal_real c2, const flowcal_cw *start, flowcal_cw *cw)
 {
     flowcal_real M[81], e[9];
-    if (flowcal_normal_matrix(flow, n, use, T, start, wt, kappa2, c2, M) <
+    if (flowcal_normal_matrix(cx->flow, cx->n, use, &cx->T, start, cx->wt, cx->kappa2, c2,
+                              M) <
         FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
@@ -176,27 +175,30 @@ flowcal_status flowcal_fit_step_warm(const flowcal_flow *flow, size_t n, const u
     return flowcal_enforce(cw);
 }
 
-flowcal_status flowcal_fit_step(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                                const flowcal_norm *T, const flowcal_options *opt,
-                                flowcal_weighting wt, flowcal_real kappa2,
-                                const flowcal_cw *weights, flowcal_cw *cw, void *eig_work)
+flowcal_status flowcal_fit_step(const flowcal_ctx *cx, const uint8_t *use,
+                                const flowcal_cw *weights, flowcal_cw *cw)
 {
-    return step(flow, n, use, T, weights, wt, kappa2, 0, opt->degeneracy_tol, cw,
-                eig_work);
+    return step(cx->flow, cx->n, use, &cx->T, weights, cx->wt, cx->kappa2, 0,
+                cx->opt->degeneracy_tol, cw, cx->eig_work);
 }
 
-flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                           const flowcal_norm *T, const flowcal_options *opt,
-                           flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
-                           uint32_t *iterations, void *eig_work)
+flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t max_steps,
+                           flowcal_cw *cw, uint32_t *iterations)
 {
+    const flowcal_flow *flow = cx->flow;
+    const size_t n = cx->n;
+    const flowcal_norm *T = &cx->T;
+    const flowcal_options *opt = cx->opt;
+    const flowcal_weighting wt = cx->wt;
+    const flowcal_real kappa2 = cx->kappa2;
+    void *eig_work = cx->eig_work;
     flowcal_real tol = opt->degeneracy_tol;
     flowcal_status st;
     uint32_t it = 0;
 
     st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, cw, eig_work);
     if (st == FLOWCAL_OK && opt->estimator != FLOWCAL_EST_J1) {
-        for (it = 1; it <= opt->max_iterations; it++) {
+        for (it = 1; it <= max_steps; it++) {
             flowcal_real e0[9], e1[9], dot = 0;
             flowcal_cw next;
             int i;
@@ -215,57 +217,12 @@ flowcal_status flowcal_fit(const flowcal_flow *flow, size_t n, const uint8_t *us
                 break;
             }
         }
-        if (it > opt->max_iterations) {
-            it = opt->max_iterations;
+        if (it > max_steps) {
+            it = max_steps;
         }
     }
     if (iterations != NULL) {
         *iterations = it;
-    }
-    return st;
-}
-
-/* 1 - |cos| between two normalised pairs (the eigenvector's sign is arbitrary). */
-static flowcal_real change(const flowcal_cw *a, const flowcal_cw *b)
-{
-    flowcal_real e0[9], e1[9], dot = 0;
-    int i;
-    flowcal_cw_to_vec(a, e0);
-    flowcal_cw_to_vec(b, e1);
-    for (i = 0; i < 9; i++) {
-        dot += e0[i] * e1[i];
-    }
-    return FLOWCAL_R(1) - FLOWCAL_FABS(dot);
-}
-
-flowcal_status flowcal_fit_robust(const flowcal_flow *flow, size_t n,
-                                  const flowcal_norm *T, const flowcal_options *opt,
-                                  flowcal_weighting wt, flowcal_real kappa2,
-                                  flowcal_real sigma, flowcal_cw *cw,
-                                  uint32_t *iterations, void *eig_work)
-{
-    /* 5.5 sigma: Tukey's biweight at 97.3% efficiency at the normal (4.685, the usual
-     * 95%, costs 2.5% RMS focal error without outliers: the gross outliers are gone
-     * by now, the weight only has to tame the few at the edge of the band). */
-    const flowcal_real ct = FLOWCAL_R(5.5);
-    flowcal_real c2 = ct * ct * sigma * sigma;
-    uint32_t it;
-    flowcal_status st = FLOWCAL_OK;
-    for (it = 1; it <= opt->max_iterations; it++) {
-        flowcal_cw next;
-        st = step(flow, n, NULL, T, cw, wt, kappa2, c2, opt->degeneracy_tol, &next,
-                  eig_work);
-        if (st != FLOWCAL_OK) {
-            break;
-        }
-        if (change(cw, &next) <= opt->tolerance) {
-            *cw = next;
-            break;
-        }
-        *cw = next;
-    }
-    if (iterations != NULL) {
-        *iterations = it > opt->max_iterations ? opt->max_iterations : it;
     }
     return st;
 }

@@ -72,69 +72,14 @@ uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap)
     return m >= (flowcal_real)cap ? cap : (uint32_t)m;
 }
 
-flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k)
-{
-    size_t lo = 0, hi = n - 1;
-    /* Quickselect with a median-of-three pivot; each pass shrinks [lo, hi] by at
-     * least one, so at most n passes. */
-    while (lo < hi) {
-        size_t mid = lo + (hi - lo) / 2u, i = lo, j = hi;
-        flowcal_real x = a[lo], y = a[mid], z = a[hi], pivot;
-        pivot = (x < y) ? ((y < z) ? y : ((x < z) ? z : x))
-                        : ((x < z) ? x : ((y < z) ? z : y));
-        while (i <= j) {
-            /* The bounds are only a guard: the pivot is in [lo, hi]. */
-            while (i < hi && a[i] < pivot) {
-                i++;
-            }
-            while (j > lo && pivot < a[j]) {
-                j--;
-            }
-            if (i <= j) {
-                flowcal_real t = a[i];
-                a[i] = a[j];
-                a[j] = t;
-                i++;
-                if (j == 0) {
-                    break;
-                }
-                j--;
-            }
-        }
-        if (k <= j) {
-            hi = j;
-        } else if (k >= i) {
-            lo = i;
-        } else {
-            break; /* j < k < i: a[k] equals the pivot and sits in place */
-        }
-    }
-    return a[k];
-}
-
-flowcal_real flowcal_sigma_floor(flowcal_real kappa2)
-{
-    /* Data are O(1) in normalised units, so rounding puts sqrt(eps) on positions and,
-     * through the Sampson distance (velocity error counts as error / kappa), sqrt(eps)
-     * / kappa on velocities: the floor is the smaller. Without a floor, exact data put
-     * the inlier threshold at zero. */
-    flowcal_real k = FLOWCAL_SQRT(kappa2);
-    return FLOWCAL_SQRT(FLOWCAL_EPS) / (k > 1 ? k : FLOWCAL_R(1));
-}
-
-flowcal_real flowcal_robust_sigma(flowcal_real median, size_t n)
-{
-    /* §7.6; 1.4826 makes the median of |N(0,1)| one, (1 + 5/(n - 7)) corrects for
-     * small samples. */
-    return FLOWCAL_R(1.4826) * (FLOWCAL_R(1) + FLOWCAL_R(5) / (flowcal_real)(n - 7u)) *
-           FLOWCAL_SQRT(median);
-}
-
 /* Distances of all samples to cw into d; returns how many are within thr2. */
-static size_t distances(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                        const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
-                        flowcal_real *d)
+static size_t distances(const flowcal_ctx *cx, const flowcal_cw *cw, flowcal_real *d)
 {
+    const flowcal_flow *flow = cx->flow;
+    const size_t n = cx->n;
+    const flowcal_norm *T = &cx->T;
+    const flowcal_weighting wt = cx->wt;
+    const flowcal_real kappa2 = cx->kappa2;
     size_t i;
     for (i = 0; i < n; i++) {
         flowcal_real m[2], md[2];
@@ -142,40 +87,6 @@ static size_t distances(const flowcal_flow *flow, size_t n, const flowcal_norm *
         d[i] = flowcal_distance2(cw, wt, kappa2, m, md);
     }
     return n;
-}
-
-/*
- * Sigma of the inliers alone: the median over all n samples sits high in the inlier
- * distribution when many samples are outliers (at 45% outliers, near its 90th
- * percentile), so sigma from it is too large and its band too wide. Take the samples
- * within inlier_k of that sigma, and sigma again from their median. d is reordered,
- * keeping its values.
- */
-static flowcal_real band_sigma(flowcal_real *d, size_t n, flowcal_real median,
-                               flowcal_real k2, flowcal_real sigma_floor, size_t skip)
-{
-    flowcal_real sg = flowcal_robust_sigma(median, n), thr2;
-    size_t i, j = 0;
-    sg = sg > sigma_floor ? sg : sigma_floor;
-    thr2 = k2 * sg * sg;
-    for (i = 0; i < n; i++) {
-        if (d[i] <= thr2) {
-            flowcal_real t = d[j];
-            d[j++] = d[i];
-            d[i] = t;
-        }
-    }
-    if (j >= FLOWCAL_MIN_POINTS) {
-        /* the median of the band less the skip zero distances a seven-point fit
-         * has on its own sample (skip = 7 for such a fit, else 0): for a small band
-         * they would be the median, and the band would shrink to the sample */
-        size_t k = skip < j ? skip + (j - skip) / 2u : j - 1u;
-        flowcal_real s2 = flowcal_robust_sigma(flowcal_select(d, j, k), j);
-        /* the band cuts the inlier distribution at inlier_k sigma: the median of the
-         * kept part is a little low; for k = 2.5 the loss is under 1% */
-        sg = s2 > sigma_floor ? s2 : sigma_floor;
-    }
-    return sg;
 }
 
 static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
@@ -202,10 +113,14 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
  */
 #define PRE 32u
 #define PRE_ABOVE 25u
-static flowcal_real score(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                          const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
-                          size_t stride, size_t half, flowcal_real best, flowcal_real *d)
+static flowcal_real score(const flowcal_ctx *cx, const flowcal_cw *cw, size_t stride,
+                          size_t half, flowcal_real best, flowcal_real *d)
 {
+    const flowcal_flow *flow = cx->flow;
+    const size_t n = cx->n;
+    const flowcal_norm *T = &cx->T;
+    const flowcal_weighting wt = cx->wt;
+    const flowcal_real kappa2 = cx->kappa2;
     size_t k, i = 0, above = 0;
     const size_t limit = n - half - 1u; /* most samples >= best a better one can have */
     for (k = 0; k < n; k++) {
@@ -248,7 +163,7 @@ static size_t scatter_stride(size_t n)
  * Three things keep LO from stalling half-way when many samples are outliers (at 45%
  * it used to stop at a band of ~80 inliers and ~20 outliers, whose inflated band then
  * told the adaptive count to stop after ~50 samples):
- *  - the band's sigma comes from band_sigma(), not from the h-th distance: at 45%
+ *  - the band's sigma comes from flowcal_band_sigma(), not from the h-th distance: at 45%
  *    outliers that order statistic sits near the 96th percentile of the inliers, so
  *    sigma from it is ~3x too large and lets in every outlier within ~7 true sigma;
  *  - subset r = 1 is the inner half of the band (within 0.6745 sigma, bit 2 of mask):
@@ -261,23 +176,23 @@ static size_t scatter_stride(size_t n)
 #define LO_ROUNDS_EACH 2 /* for each new best, before the adaptive count */
 #define LO_SUBSETS 6
 #define LO_SIZE 14u /* two minimal samples: clean more often than larger ones */
-static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                      const flowcal_options *opt, flowcal_weighting wt,
-                      flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
+static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mask,
                       uint32_t *state, size_t half, size_t stride, int rounds,
                       flowcal_cw *best, flowcal_real *best_med, int *raw)
 {
-    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
+    const size_t n = cx->n;
+    const flowcal_options *opt = cx->opt;
+    const flowcal_real sigma_floor = flowcal_sigma_floor(cx->kappa2);
     int round, r;
     size_t i;
     for (round = 0; round < rounds; round++) {
         flowcal_real sg, thr2, k2 = opt->inlier_k * opt->inlier_k;
         uint32_t nb = 0;
         int improved = 0;
-        distances(flow, n, T, best, wt, kappa2, scratch);
-        sg = band_sigma(scratch, n, *best_med, k2, sigma_floor, *raw ? 7u : 0u);
+        distances(cx, best, scratch);
+        sg = flowcal_band_sigma(scratch, n, *best_med, k2, sigma_floor, *raw ? 7u : 0u);
         thr2 = k2 * sg * sg;
-        distances(flow, n, T, best, wt, kappa2, scratch);
+        distances(cx, best, scratch);
         for (i = 0; i < n; i++) {
             /* bit 1: the band; bit 2: its inner half, distance <= 0.6745 sigma (the
              * median of |N(0, sigma^2)|; scratch holds squares, 0.6745^2 = 0.455) */
@@ -299,11 +214,10 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                                                    (r == 0 || below(state, nb) < LO_SIZE)));
                 mask[i] = (uint8_t)((mask[i] & 6u) | in);
             }
-            if (flowcal_fit_step_warm(flow, n, mask, T, wt, kappa2, FLOWCAL_R(0), best,
-                                      &cand) != FLOWCAL_OK) {
+            if (flowcal_fit_step_warm(cx, mask, FLOWCAL_R(0), best, &cand) != FLOWCAL_OK) {
                 continue;
             }
-            med = score(flow, n, T, &cand, wt, kappa2, stride, half, *best_med, scratch);
+            med = score(cx, &cand, stride, half, *best_med, scratch);
             if (med < *best_med) {
                 *best_med = med;
                 *best = cand;
@@ -320,14 +234,16 @@ static void local_opt(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
     }
 }
 
-flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                             const flowcal_options *opt, flowcal_weighting wt,
-                             flowcal_real kappa2, flowcal_real *scratch, uint8_t *mask,
+flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mask,
                              flowcal_lmeds_out *out)
 {
+    const flowcal_flow *flow = cx->flow;
+    const size_t n = cx->n;
+    const flowcal_norm *T = &cx->T;
+    const flowcal_options *opt = cx->opt;
     /* Rounding floor for sigma in normalised units (data are O(1) there): exact data
      * would otherwise put the threshold at zero and call every point an outlier. */
-    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
+    const flowcal_real sigma_floor = flowcal_sigma_floor(cx->kappa2);
     uint32_t state = opt->seed ? opt->seed : 0x9E3779B9u; /* xorshift needs x != 0 */
     uint32_t m_min = flowcal_sample_count(opt->outlier_fraction, opt->confidence,
                                           opt->max_samples);
@@ -352,7 +268,7 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
         }
         nc = flowcal_seven_point(rows, cand);
         for (k = 0; k < nc; k++) {
-            flowcal_real med = score(flow, n, T, &cand[k], wt, kappa2, stride, half, best,
+            flowcal_real med = score(cx, &cand[k], stride, half, best,
                                      scratch);
             if (med < best) {
                 best = med;
@@ -360,13 +276,13 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
                 found = 1;
                 raw = 1;
                 if (opt->reclassify) {
-                    local_opt(flow, n, T, opt, wt, kappa2, scratch, mask, &state, half,
+                    local_opt(cx, scratch, mask, &state, half,
                               stride, LO_ROUNDS_EACH, &out->cw, &best, &raw);
-                    distances(flow, n, T, &out->cw, wt, kappa2, scratch);
+                    distances(cx, &out->cw, scratch);
                 }
                 if (opt->adaptive) {
                     /* Sample count for the outlier share this fit implies. */
-                    flowcal_real sg = band_sigma(scratch, n, best, k2, sigma_floor,
+                    flowcal_real sg = flowcal_band_sigma(scratch, n, best, k2, sigma_floor,
                                                  raw ? 7u : 0u), eps;
                     uint32_t ma;
                     eps = FLOWCAL_R(1) - (flowcal_real)count_within(scratch, n,
@@ -384,14 +300,14 @@ flowcal_status flowcal_lmeds(const flowcal_flow *flow, size_t n, const flowcal_n
     }
     if (opt->reclassify) {
         /* the final best to convergence: every stage after this starts from its band */
-        local_opt(flow, n, T, opt, wt, kappa2, scratch, mask, &state, half, stride,
+        local_opt(cx, scratch, mask, &state, half, stride,
                   LO_ROUNDS, &out->cw, &best, &raw);
     }
     out->median = best;
-    distances(flow, n, T, &out->cw, wt, kappa2, scratch);
-    out->sigma = band_sigma(scratch, n, best, k2, sigma_floor, raw ? 7u : 0u);
+    distances(cx, &out->cw, scratch);
+    out->sigma = flowcal_band_sigma(scratch, n, best, k2, sigma_floor, raw ? 7u : 0u);
     thr2 = k2 * out->sigma * out->sigma;
-    distances(flow, n, T, &out->cw, wt, kappa2, scratch);
+    distances(cx, &out->cw, scratch);
     for (i = 0; i < n; i++) {
         mask[i] = (scratch[i] <= thr2) ? 1u : 0u;
     }

@@ -5,8 +5,6 @@
  */
 #include "flowcal_internal.h"
 
-#define SQRT2 FLOWCAL_R(1.41421356237309504880)
-#define RSQRT2 FLOWCAL_R(0.70710678118654752440)
 
 void flowcal_design_row(const flowcal_real m[2], const flowcal_real md[2],
                         flowcal_real u[9])
@@ -14,14 +12,14 @@ void flowcal_design_row(const flowcal_real m[2], const flowcal_real md[2],
     /* m^T C m in the e-coordinates of flowcal_cw_to_vec(), and
      * m^T hat(w) mdot = w . (mdot x m) with mdot x m = (md1, -md0, md0 m1 - md1 m0). */
     u[0] = m[0] * m[0];
-    u[1] = SQRT2 * m[0] * m[1];
-    u[2] = SQRT2 * m[0];
+    u[1] = FLOWCAL_SQRT2 * m[0] * m[1];
+    u[2] = FLOWCAL_SQRT2 * m[0];
     u[3] = m[1] * m[1];
-    u[4] = SQRT2 * m[1];
+    u[4] = FLOWCAL_SQRT2 * m[1];
     u[5] = 1;
-    u[6] = RSQRT2 * md[1];
-    u[7] = -RSQRT2 * md[0];
-    u[8] = RSQRT2 * (md[0] * m[1] - md[1] * m[0]);
+    u[6] = FLOWCAL_RSQRT2 * md[1];
+    u[7] = -FLOWCAL_RSQRT2 * md[0];
+    u[8] = FLOWCAL_RSQRT2 * (md[0] * m[1] - md[1] * m[0]);
 }
 
 /* C m, W mdot = w x mdot and W m = w x m for m = (m0, m1, 1), mdot = (md0, md1, 0). */

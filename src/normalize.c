@@ -5,7 +5,6 @@
  */
 #include "flowcal_internal.h"
 
-#define SQRT2 FLOWCAL_R(1.41421356237309504880)
 
 static flowcal_real hyp(flowcal_real a, flowcal_real b)
 {
@@ -48,14 +47,14 @@ flowcal_status flowcal_normalize_fit(const flowcal_flow *flow, size_t n,
     if (!(sd > 0) || !(sv > 0)) {
         return FLOWCAL_ERR_DEGENERATE_DATA; /* coincident points, or no flow at all */
     }
-    T->s = SQRT2 / (sd * inv_n);
+    T->s = FLOWCAL_SQRT2 / (sd * inv_n);
     /* The median speed, so that a few wild outliers cannot shrink the inliers' flow
      * to nothing; the mean when more than half the samples do not move. */
     med = flowcal_select(scratch, n, n / 2u);
     if (!(med > 0)) {
         med = sv * inv_n;
     }
-    T->tau = SQRT2 / (T->s * med);
+    T->tau = FLOWCAL_SQRT2 / (T->s * med);
     if (!FLOWCAL_ISFINITE(T->s) || !FLOWCAL_ISFINITE(T->tau) || !(T->s > 0) ||
         !(T->tau > 0)) {
         return FLOWCAL_ERR_NONFINITE;

@@ -4,24 +4,23 @@
  */
 #include "flowcal_internal.h"
 
-#define SQRT2 FLOWCAL_R(1.41421356237309504880)
 
 void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9])
 {
     e[0] = cw->c[0];
-    e[1] = SQRT2 * cw->c[1];
-    e[2] = SQRT2 * cw->c[2];
+    e[1] = FLOWCAL_SQRT2 * cw->c[1];
+    e[2] = FLOWCAL_SQRT2 * cw->c[2];
     e[3] = cw->c[3];
-    e[4] = SQRT2 * cw->c[4];
+    e[4] = FLOWCAL_SQRT2 * cw->c[4];
     e[5] = cw->c[5];
-    e[6] = SQRT2 * cw->w[0];
-    e[7] = SQRT2 * cw->w[1];
-    e[8] = SQRT2 * cw->w[2];
+    e[6] = FLOWCAL_SQRT2 * cw->w[0];
+    e[7] = FLOWCAL_SQRT2 * cw->w[1];
+    e[8] = FLOWCAL_SQRT2 * cw->w[2];
 }
 
 void flowcal_cw_from_vec(const flowcal_real e[9], flowcal_cw *cw)
 {
-    const flowcal_real h = FLOWCAL_R(0.70710678118654752440);
+    const flowcal_real h = FLOWCAL_RSQRT2;
     cw->c[0] = e[0];
     cw->c[1] = h * e[1];
     cw->c[2] = h * e[2];

@@ -128,55 +128,7 @@ static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
     return (sd >= FLOWCAL_REAL_MAX) ? FLOWCAL_REAL_MAX : sd / unit;
 }
 
-/* Tukey's c for the robust steps, in robust sigmas: 97.3% efficiency at the normal
- * (4.685, the usual 95%, cost 2.5% RMS focal error without outliers: the gross
- * outliers are gone by then, the weight only tames the few at the band's edge). */
-#define TUKEY_C FLOWCAL_R(5.5)
-
-/* Robust sigma of the Sampson distances to cw of the samples marked in mask (d: n
- * reals of scratch), floored at rounding. */
-static flowcal_real masked_sigma(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                                 const flowcal_cw *cw, flowcal_real kappa2,
-                                 const uint8_t *mask, flowcal_real *d)
-{
-    const flowcal_real sigma_floor = flowcal_sigma_floor(kappa2);
-    flowcal_real sg;
-    size_t i, ni = 0;
-    for (i = 0; i < n; i++) {
-        if (mask[i]) {
-            flowcal_real m[2], md[2];
-            flowcal_normalize_point(T, &flow[i], m, md);
-            d[ni++] = flowcal_distance2(cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
-        }
-    }
-    if (ni < FLOWCAL_MIN_POINTS) {
-        return sigma_floor;
-    }
-    sg = flowcal_robust_sigma(flowcal_select(d, ni, ni / 2u), ni);
-    return sg > sigma_floor ? sg : sigma_floor;
-}
-
-/* mask = the samples within thr2 of cw, unless that would leave fewer than
- * FLOWCAL_MIN_POINTS (then the mask stands). */
-static void classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                     const flowcal_cw *cw, flowcal_real kappa2, flowcal_real thr2,
-                     flowcal_real *d, uint8_t *mask)
-{
-    size_t i, kept = 0;
-    for (i = 0; i < n; i++) {
-        flowcal_real m[2], md[2];
-        flowcal_normalize_point(T, &flow[i], m, md);
-        d[i] = flowcal_distance2(cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
-        kept += (d[i] <= thr2) ? 1u : 0u;
-    }
-    if (kept >= FLOWCAL_MIN_POINTS) {
-        for (i = 0; i < n; i++) {
-            mask[i] = (d[i] <= thr2) ? 1u : 0u;
-        }
-    }
-}
-
-/* The Tukey refinement of one start (c2 = (TUKEY_C sigma)^2, over all samples); its
+/* The Tukey refinement of one start (c2 = (FLOWCAL_TUKEY_C sigma)^2, over all samples); its
  * final cost into *cost. */
 static flowcal_status refine_start(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
                                    const flowcal_options *opt, flowcal_real kappa2,
@@ -248,33 +200,14 @@ static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
     return st;
 }
 
-/* The fit on the inliers. With the refinement after it, it only has to seed the
- * closed form: a few IRLS steps (FIT_STEPS) from J1 do that, and the refinement
- * minimises the same Sampson distances over theta; without it, IRLS to convergence. */
+/* Steps of IRLS after J1. With the refinement after it the fit only has to seed the
+ * closed form: a few steps do that, and the refinement minimises the same Sampson
+ * distances over theta; without it, IRLS to convergence. */
 #define FIT_STEPS 3u
-static flowcal_status fit_inliers(const flowcal_flow *flow, size_t n, const uint8_t *mask,
-                                  const flowcal_norm *T, const flowcal_options *opt,
-                                  flowcal_weighting wt, flowcal_real kappa2, flowcal_cw *cw,
-                                  uint32_t *iterations, void *eig_work)
+static uint32_t fit_steps(const flowcal_options *opt)
 {
-    flowcal_options o = *opt;
-    if (o.refine && o.max_iterations > FIT_STEPS) {
-        o.max_iterations = FIT_STEPS;
-    }
-    return flowcal_fit(flow, n, mask, T, &o, wt, kappa2, cw, iterations, eig_work);
-}
-
-/* The plain fit on all samples, the second start: as fit_inliers() without a mask. */
-static flowcal_status fit_all(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                              const flowcal_options *opt, flowcal_weighting wt,
-                              flowcal_real kappa2, flowcal_cw *cw, uint32_t *iterations,
-                              void *eig_work)
-{
-    flowcal_options o = *opt;
-    if (o.max_iterations > FIT_STEPS) {
-        o.max_iterations = FIT_STEPS;
-    }
-    return flowcal_fit(flow, n, NULL, T, &o, wt, kappa2, cw, iterations, eig_work);
+    return (opt->refine && opt->max_iterations > FIT_STEPS) ? FIT_STEPS
+                                                            : opt->max_iterations;
 }
 
 flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
@@ -283,14 +216,13 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              flowcal_real *depth, flowcal_real *points)
 {
     flowcal_options opt;
-    flowcal_norm T = {0, 0, 1, 1};
+    flowcal_ctx cx = {NULL, 0, {0, 0, 1, 1}, FLOWCAL_W_SAMPSON, 1, NULL, NULL};
     flowcal_cw cw, pix, cal;
     flowcal_key key;
     flowcal_norm Tc;
     flowcal_real ks2 = 0, sigma_c = 0;
     flowcal_calibration calib;
-    flowcal_real *scratch, sigma = 0, kappa2;
-    flowcal_weighting wt;
+    flowcal_real *scratch, sigma = 0;
     flowcal_status st;
     uint8_t *mask;
     uintptr_t base;
@@ -298,7 +230,6 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     flowcal_real sd[6] = {0, 0, 0, 0, 0, 0};
     int mask_set = 0, refined = 0, robust_ok;
     uint32_t samples = 0, iterations = 0, refine_it = 0;
-    void *eig_work;
 
     if (result == NULL) {
         return FLOWCAL_ERR_BAD_ARG;
@@ -355,20 +286,23 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                    sizeof(flowcal_real));
     scratch = (flowcal_real *)(void *)((unsigned char *)work + pad);
     mask = (uint8_t *)(void *)(scratch + n);
-    eig_work = mask + n;
+    cx.flow = flow;
+    cx.n = n;
+    cx.opt = &opt;
+    cx.eig_work = mask + n;
 
-    st = flowcal_normalize_fit(flow, n, NULL, scratch, &T);
+    st = flowcal_normalize_fit(flow, n, NULL, scratch, &cx.T);
     /* In normalised units the velocity noise scales by tau relative to the position
      * noise (mdot' = s tau mdot, m' = s m). */
-    kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
-    wt = (opt.estimator == FLOWCAL_EST_IRLS_PAPER) ? FLOWCAL_W_PAPER : FLOWCAL_W_SAMPSON;
-    if (wt == FLOWCAL_W_PAPER) {
-        kappa2 = 1; /* the paper's delta weighs velocity and position alike here */
+    cx.kappa2 = opt.noise_ratio * cx.T.tau * opt.noise_ratio * cx.T.tau;
+    cx.wt = (opt.estimator == FLOWCAL_EST_IRLS_PAPER) ? FLOWCAL_W_PAPER : FLOWCAL_W_SAMPSON;
+    if (cx.wt == FLOWCAL_W_PAPER) {
+        cx.kappa2 = 1; /* the paper's delta weighs velocity and position alike here */
     }
     if (st == FLOWCAL_OK) {
         if (opt.robust) {
             flowcal_lmeds_out lm;
-            st = flowcal_lmeds(flow, n, &T, &opt, wt, kappa2, scratch, mask, &lm);
+            st = flowcal_lmeds(&cx, scratch, mask, &lm);
             samples = lm.samples;
             sigma = lm.sigma;
             cw = lm.cw;
@@ -384,7 +318,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         st = FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
     if (st == FLOWCAL_OK && opt.robust &&
-        sigma * FLOWCAL_SQRT(kappa2) >= FLOWCAL_R(0.5) * FLOWCAL_R(1.41421356237309504880)) {
+        sigma * FLOWCAL_SQRT(cx.kappa2) >= FLOWCAL_R(0.5) * FLOWCAL_SQRT2) {
         /* The LMedS fit misses by half the median speed (sqrt 2 in these units; the
          * Sampson distance counts velocity error as velocity / kappa): it explains
          * nothing, as for a field of random vectors. Saying so beats any number. */
@@ -393,17 +327,18 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK && opt.robust) {
         /* Normalise again on the inliers alone: the outliers' flow (often the fastest)
          * should not set the unit of time for the fit. */
-        st = flowcal_normalize_fit(flow, n, mask, scratch, &T);
-        kappa2 = (wt == FLOWCAL_W_PAPER) ? FLOWCAL_R(1)
-                                          : opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
+        st = flowcal_normalize_fit(flow, n, mask, scratch, &cx.T);
+        cx.kappa2 = (cx.wt == FLOWCAL_W_PAPER)
+                        ? FLOWCAL_R(1)
+                        : opt.noise_ratio * cx.T.tau * opt.noise_ratio * cx.T.tau;
     }
-    calib_frame(&T, &opt, &Tc, &ks2);
+    calib_frame(&cx.T, &opt, &Tc, &ks2);
     robust_ok = (st == FLOWCAL_OK); /* what follows may fail and be rescued */
     if (st == FLOWCAL_OK) {
-        st = fit_inliers(flow, n, mask, &T, &opt, wt, kappa2, &cw, &iterations, eig_work);
+        st = flowcal_fit(&cx, mask, fit_steps(&opt), &cw, &iterations);
     }
     if (st == FLOWCAL_OK) {
-        st = seed_key(&cw, &opt, &T, flow, n, mask, &key);
+        st = seed_key(&cw, &opt, &cx.T, flow, n, mask, &key);
     }
     if (robust_ok && opt.refine && opt.robust) {
         /* Two starts of the Tukey refinement, the lower cost wins: the robust fit's
@@ -418,17 +353,17 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         int have1 = (st == FLOWCAL_OK), have2;
         if (have1) {
             flowcal_key_to_cw(&key, &kc);
-            sigma_c = masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
-            c2 = TUKEY_C * TUKEY_C * sigma_c * sigma_c;
+            sigma_c = flowcal_masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
+            c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
             have1 = refine_start(flow, n, &Tc, &opt, ks2, c2, &key, &cost, &refine_it) ==
                     FLOWCAL_OK;
         }
-        have2 = fit_all(flow, n, &T, &opt, wt, kappa2, &all, &it2, eig_work) == FLOWCAL_OK &&
-                seed_key(&all, &opt, &T, flow, n, NULL, &k2) == FLOWCAL_OK;
+        have2 = flowcal_fit(&cx, NULL, FIT_STEPS, &all, &it2) == FLOWCAL_OK &&
+                seed_key(&all, &opt, &cx.T, flow, n, NULL, &k2) == FLOWCAL_OK;
         if (have2 && !(c2 > 0)) {
             flowcal_key_to_cw(&k2, &kc);
-            sigma_c = masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
-            c2 = TUKEY_C * TUKEY_C * sigma_c * sigma_c;
+            sigma_c = flowcal_masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
+            c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
         }
         if (have2) {
             have2 = refine_start(flow, n, &Tc, &opt, ks2, c2, &k2, &cost2, &it2) ==
@@ -441,7 +376,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         st = (have1 || have2) ? FLOWCAL_OK : (st != FLOWCAL_OK ? st : FLOWCAL_ERR_TOO_FEW_INLIERS);
         if (st == FLOWCAL_OK) {
             flowcal_key_to_cw(&key, &kc);
-            classify(flow, n, &Tc, &kc, ks2, opt.inlier_k * opt.inlier_k * sigma_c * sigma_c,
+            flowcal_classify(flow, n, &Tc, &kc, ks2, opt.inlier_k * opt.inlier_k * sigma_c * sigma_c,
                      scratch, mask);
         }
     }
@@ -461,16 +396,16 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         flowcal_real Hp[9];
         flowcal_key_to_cw(&key, &cal);
         flowcal_normalize_matrix(&Tc, Hp);
-        flowcal_cw_transform(&cal, Hp, T.tau, &pix);
+        flowcal_cw_transform(&cal, Hp, cx.T.tau, &pix);
         refined = 1;
     }
     if (st == FLOWCAL_OK) {
         /* f'' = s f, fdot'' = s tau fdot, omega'' = tau omega (time unit tau). */
-        key.f /= T.s;
-        key.fdot /= T.s * T.tau;
-        key.omega[0] /= T.tau;
-        key.omega[1] /= T.tau;
-        key.omega[2] /= T.tau;
+        key.f /= cx.T.s;
+        key.fdot /= cx.T.s * cx.T.tau;
+        key.omega[0] /= cx.T.tau;
+        key.omega[1] /= cx.T.tau;
+        key.omega[2] /= cx.T.tau;
         if (opt.model == FLOWCAL_MODEL_KNOWN_FOCAL) {
             key.f = opt.focal; /* exactly as given, not through s and back */
         }
@@ -484,7 +419,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (mask_set) {
         /* what the robust step found, even when a later stage failed */
         result->n_inliers = count_marked(mask, n);
-        result->sigma = sigma / T.s;
+        result->sigma = sigma / cx.T.s;
     }
     if (st != FLOWCAL_OK) {
         return st;
@@ -492,8 +427,8 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     /* pi(C, W) in pixel coordinates: m' = H m and mdot' = tau H mdot. */
     if (!refined) {
         flowcal_real H[9];
-        flowcal_normalize_matrix(&T, H);
-        flowcal_cw_transform(&cw, H, T.tau, &pix);
+        flowcal_normalize_matrix(&cx.T, H);
+        flowcal_cw_transform(&cw, H, cx.T.tau, &pix);
     }
     (void)flowcal_cw_normalize(&pix);
     flowcal_cw_to_mat(&pix, result->C, result->W);
@@ -501,10 +436,10 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (refined) {
         /* back from the calibration frame as the estimates themselves */
         int j;
-        result->f_sigma = scale_sd(sd[0], T.s);
-        result->fdot_sigma = scale_sd(sd[1], T.s * T.tau);
+        result->f_sigma = scale_sd(sd[0], cx.T.s);
+        result->fdot_sigma = scale_sd(sd[1], cx.T.s * cx.T.tau);
         for (j = 0; j < 3; j++) {
-            result->omega_sigma[j] = scale_sd(sd[2 + j], T.tau);
+            result->omega_sigma[j] = scale_sd(sd[2 + j], cx.T.tau);
         }
         result->v_dir_sigma = sd[5];
     }

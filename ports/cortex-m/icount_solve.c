@@ -129,6 +129,7 @@ int main(void)
     flowcal_status st, st_solve;
     flowcal_norm T;
     flowcal_lmeds_out lm;
+    flowcal_ctx cx;
     flowcal_cw cw, cal;
     flowcal_key key;
     flowcal_calibration calib;
@@ -170,12 +171,19 @@ int main(void)
 
     /* The chain of src/solve.c, stage by stage (robust path, default options). */
     wt = (opt.estimator == FLOWCAL_EST_IRLS_PAPER) ? FLOWCAL_W_PAPER : FLOWCAL_W_SAMPSON;
+    cx.flow = g_flow;
+    cx.n = n;
+    cx.wt = wt;
+    cx.opt = &opt;
+    cx.eig_work = NULL;
     MEASURE(a, st = flowcal_normalize_fit(g_flow, n, NULL, g_scratch, &T));
     if (st != FLOWCAL_OK) {
         goto stage_failed;
     }
     kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
-    MEASURE(b, st = flowcal_lmeds(g_flow, n, &T, &opt, wt, kappa2, g_scratch, g_mask, &lm));
+    cx.T = T;
+    cx.kappa2 = kappa2;
+    MEASURE(b, st = flowcal_lmeds(&cx, g_scratch, g_mask, &lm));
     if (st != FLOWCAL_OK) {
         goto stage_failed;
     }
@@ -185,7 +193,9 @@ int main(void)
     }
     kappa2 = opt.noise_ratio * T.tau * opt.noise_ratio * T.tau;
     cw = lm.cw;
-    MEASURE(e, st = flowcal_fit(g_flow, n, g_mask, &T, &opt, wt, kappa2, &cw, &iterations, NULL));
+    cx.T = T;
+    cx.kappa2 = kappa2;
+    MEASURE(e, st = flowcal_fit(&cx, g_mask, opt.max_iterations, &cw, &iterations));
     if (st != FLOWCAL_OK) {
         goto stage_failed;
     }
@@ -259,8 +269,9 @@ int main(void)
             n_lo += g_inl[i];
         }
         lo.max_iterations = 2u;
-        MEASURE(i_lo, st = flowcal_fit(g_flow, n, g_inl, &T, &lo, wt, kappa2, &lo_cw,
-                                       &i_lo_it, NULL));
+        cx.opt = &lo;
+        MEASURE(i_lo, st = flowcal_fit(&cx, g_inl, lo.max_iterations, &lo_cw, &i_lo_it));
+        cx.opt = &opt;
         printf("\nPrimitives, same scene (n = %d):\n\n", ICOUNT_N);
         printf("| %-44s | %10s | %s |\n", "call", "insns", "note");
         printf("|----------------------------------------------|-----------:|------|\n");

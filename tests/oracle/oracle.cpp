@@ -45,6 +45,16 @@ extern "C" {
 
 namespace {
 
+/* flowcal_fit() on all n samples with Sampson weights, at most opt.max_iterations IRLS
+ * steps. */
+flowcal_status oracle_fit(const flowcal_flow *fl, size_t n, const flowcal_norm &T,
+                          const flowcal_options &opt, flowcal_real kappa2,
+                          flowcal_cw *cw, uint32_t *iters, void *eig_work)
+{
+    flowcal_ctx cx = {fl, n, T, FLOWCAL_W_SAMPSON, kappa2, &opt, eig_work};
+    return flowcal_fit(&cx, nullptr, opt.max_iterations, cw, iters);
+}
+
 bool verbose = false; /* FLOWCAL_ORACLE_VERBOSE */
 
 using ld = long double;
@@ -1384,8 +1394,7 @@ void k_irls(Kernel &kj1, Kernel &ks1, Kernel &kcv)
         uint32_t iters = 0;
         /* J1 */
         opt.estimator = FLOWCAL_EST_J1;
-        flowcal_status st = flowcal_fit(fl.data(), n, nullptr, &T, &opt, FLOWCAL_W_SAMPSON,
-                                        kappa2, &cw, &iters, eig_work);
+        flowcal_status st = oracle_fit(fl.data(), n, T, opt, kappa2, &cw, &iters, eig_work);
         if (st != FLOWCAL_OK || !ok) {
             if (near_degenerate) {
                 kj1.skipped++;
@@ -1406,8 +1415,7 @@ void k_irls(Kernel &kj1, Kernel &ks1, Kernel &kcv)
         /* one IRLS step */
         opt.estimator = FLOWCAL_EST_IRLS;
         opt.max_iterations = 1;
-        st = flowcal_fit(fl.data(), n, nullptr, &T, &opt, FLOWCAL_W_SAMPSON, kappa2, &cw, &iters,
-                         eig_work);
+        st = oracle_fit(fl.data(), n, T, opt, kappa2, &cw, &iters, eig_work);
         if (st != FLOWCAL_OK || es.size() < 2) {
             if (near_degenerate) {
                 ks1.skipped++;
@@ -1433,8 +1441,7 @@ void k_irls(Kernel &kj1, Kernel &ks1, Kernel &kcv)
         }
         flowcal_options_init(&opt);
         opt.max_iterations = 200;
-        st = flowcal_fit(fl.data(), n, nullptr, &T, &opt, FLOWCAL_W_SAMPSON, kappa2, &cw, &iters,
-                         eig_work);
+        st = oracle_fit(fl.data(), n, T, opt, kappa2, &cw, &iters, eig_work);
         if (st != FLOWCAL_OK) {
             if (near_degenerate) {
                 kcv.skipped++;
