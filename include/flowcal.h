@@ -274,7 +274,8 @@ flowcal_status flowcal_calibrate(const flowcal_real C[9], const flowcal_real W[9
  * of translation, gets depth 0). Flips
  * calib->v_dir when that puts more of the samples marked in `use` (NULL: all) in
  * front of the camera, so the depths come out positive (§6). depth and points as in
- * flowcal_solve(); either may be NULL.
+ * flowcal_solve(); either may be NULL. NaN or Inf in flow, f, fdot, omega or v_dir:
+ * FLOWCAL_ERR_NONFINITE.
  */
 FLOWCAL_CHECK_RETURN
 flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,

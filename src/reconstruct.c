@@ -60,6 +60,19 @@ flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,
         !FLOWCAL_ISFINITE(cy)) {
         return FLOWCAL_ERR_NONFINITE;
     }
+    for (i = 0; i < 3; i++) {
+        if (!FLOWCAL_ISFINITE(calib->omega[i]) || !FLOWCAL_ISFINITE(calib->v_dir[i])) {
+            return FLOWCAL_ERR_NONFINITE;
+        }
+    }
+    for (i = 0; i < n; i++) {
+        /* every sample gets a depth, used or not: a NaN one would get NaN (under
+         * -ffinite-math-only the !(cc > ...) guard of depth_of() no longer catches it) */
+        if (!FLOWCAL_ISFINITE(flow[i].x) || !FLOWCAL_ISFINITE(flow[i].y) ||
+            !FLOWCAL_ISFINITE(flow[i].u) || !FLOWCAL_ISFINITE(flow[i].v)) {
+            return FLOWCAL_ERR_NONFINITE;
+        }
+    }
     if (!(f > 0)) {
         return FLOWCAL_ERR_BAD_ARG;
     }

@@ -8,8 +8,18 @@
 #include <errno.h>
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* Finite by the bit pattern: under -ffinite-math-only isfinite() folds to 1 and isinf()
+ * to 0. */
+static int csv_isfinite(double d)
+{
+    uint64_t u;
+    memcpy(&u, &d, sizeof u);
+    return (u & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+}
 
 /* The largest finite flowcal_real: a converted value beyond it would be undefined
  * behaviour (C99 6.3.1.5), so it is a range error instead. */
@@ -113,10 +123,10 @@ static enum field_error parse_number(const char *t, size_t a, size_t b, double *
     }
     /* Overflow gives +-HUGE_VAL with ERANGE; "inf" gives infinity without it.
      * Underflow (ERANGE with a tiny result) is accepted: the value is about 0. */
-    if (errno == ERANGE && isinf(d)) {
+    if (errno == ERANGE && !csv_isfinite(d)) {
         return FIELD_OUT_OF_RANGE;
     }
-    if (isfinite(d) && fabs(d) > CSV_REAL_MAX) {
+    if (csv_isfinite(d) && fabs(d) > CSV_REAL_MAX) {
         return FIELD_OUT_OF_RANGE;
     }
     *out = d;
