@@ -29,7 +29,7 @@ flowcal_status flowcal_enforce(flowcal_cw *cw)
     cw->c[4] -= k * w[1] * w[2];
     cw->c[5] -= k * w[2] * w[2];
     /* Divide by sqrt(||C - PCP||^2 + ||W||^2) (the square root is missing in the
-     * extracted text; NOTES.md). */
+     * extracted text; docs/method.md). */
     if (!flowcal_cw_normalize(cw)) {
         return FLOWCAL_ERR_NO_TRANSLATION;
     }

@@ -24,7 +24,7 @@
 /*
  * pi(C, W) in the paper's coordinates (§4): c = (c11, c12, c13, c22, c23, c33) of the
  * symmetric C and w = (w1, w2, w3) with W = hat(w), i.e. W[0][1] = -w3, W[0][2] = w2,
- * W[1][2] = -w1 (NOTES.md). "Normalised" means ||C||^2 + ||W||^2 = 1 (Frobenius, §7),
+ * W[1][2] = -w1 (docs/method.md). "Normalised" means ||C||^2 + ||W||^2 = 1 (Frobenius, §7),
  * which is the Euclidean norm of the 9-vector of flowcal_cw_to_vec().
  */
 typedef struct flowcal_cw {
@@ -73,7 +73,7 @@ void flowcal_normalize_matrix(const flowcal_norm *T, flowcal_real H[9]);
 void flowcal_design_row(const flowcal_real m[2], const flowcal_real md[2],
                         flowcal_real u[9]);
 
-/* Weighting of a residual (§7.4 and NOTES.md). */
+/* Weighting of a residual (§7.4 and docs/method.md). */
 typedef enum flowcal_weighting {
     FLOWCAL_W_NONE = 0,     /* algebraic: weight 1 (J1) */
     FLOWCAL_W_SAMPSON = 1,  /* gradient over x, y, u, v with kappa^2 on u, v */
@@ -151,7 +151,7 @@ typedef struct flowcal_ctx {
 flowcal_real flowcal_cubic_form(const flowcal_cw *cw);
 
 /* Replaces cw by (C - PCP, W) / sqrt(||C - PCP||^2 + ||W||^2), P = w w^T / |w|^2, the
- * §7.3 projection with the square root of NOTES.md. FLOWCAL_ERR_NO_TRANSLATION when
+ * §7.3 projection with the square root of docs/method.md. FLOWCAL_ERR_NO_TRANSLATION when
  * W = 0 (nothing to project onto). */
 flowcal_status flowcal_enforce(flowcal_cw *cw);
 
@@ -246,7 +246,7 @@ typedef struct flowcal_key {
 
 flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
                                          flowcal_key *key);
-/* Paper frame -> OpenCV frame: x_cv = diag(-1, -1, 1) x_paper (NOTES.md). */
+/* Paper frame -> OpenCV frame: x_cv = diag(-1, -1, 1) x_paper (docs/method.md). */
 void flowcal_key_to_calibration(const flowcal_key *key, flowcal_calibration *calib);
 
 /* Default of opt->degeneracy_tol for the real type. */

@@ -58,6 +58,8 @@
 #include <stdint.h>
 #include <string.h>
 
+/* (cppcheck reads <float.h> without the compiler's macros, so it skips these checks) */
+#if !defined(__CPPCHECK__)
 #if FLT_RADIX != 2 || FLT_MANT_DIG != 24 || FLT_MAX_EXP != 128
 #error "flowcal: float is not IEEE 754 binary32; predefine FLOWCAL_ISFINITE for this target"
 #endif
@@ -68,19 +70,19 @@
     __FLOAT_WORD_ORDER__ != __BYTE_ORDER__
 #error "flowcal: double words are not in integer byte order (e.g. Arm FPA); predefine FLOWCAL_ISFINITE"
 #endif
+#endif /* !__CPPCHECK__ */
 
 /* size is sizeof(float) (binary32; also a 32-bit double) or 8 (binary64) */
 static inline int flowcal_isfinite_bits(const void *p, size_t size)
 {
+    uint64_t u;
     if (size == sizeof(uint32_t)) {
-        uint32_t u;
-        memcpy(&u, p, sizeof u);
-        return (u & UINT32_C(0x7F800000)) != UINT32_C(0x7F800000);
-    } else {
-        uint64_t u;
-        memcpy(&u, p, sizeof u);
-        return (u & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
+        uint32_t w;
+        memcpy(&w, p, sizeof w);
+        return (w & UINT32_C(0x7F800000)) != UINT32_C(0x7F800000);
     }
+    memcpy(&u, p, sizeof u);
+    return (u & UINT64_C(0x7FF0000000000000)) != UINT64_C(0x7FF0000000000000);
 }
 
 #define FLOWCAL_ISFINITE(x) (flowcal_isfinite_bits(&(x), sizeof(x)))

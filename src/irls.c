@@ -108,7 +108,7 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
 #define WARM_STEPS 2
 static int inverse_iteration(const flowcal_real M[81], flowcal_real e[9])
 {
-    flowcal_real L[81], tr = 0, ridge;
+    flowcal_real L[81] = {0}, tr = 0, ridge;
     int i, j, k, it;
     for (i = 0; i < 9; i++) {
         tr += M[i * 9 + i];

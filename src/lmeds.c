@@ -64,7 +64,7 @@ uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap)
     if (!(q > 0) || !(P < 1)) {
         return cap;
     }
-    /* ceil, not the integral part (NOTES.md): eps = 0.2, P = 0.95 give 13. */
+    /* ceil, not the integral part (docs/method.md): eps = 0.2, P = 0.95 give 13. */
     m = FLOWCAL_CEIL(FLOWCAL_LOG(FLOWCAL_R(1) - P) / FLOWCAL_LOG(FLOWCAL_R(1) - q));
     if (!(m >= 1)) {
         return 1u;
@@ -111,8 +111,8 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
  *  - exact: once more than n - h samples are at or above `best`, its h-th smallest
  *    distance cannot be below it.
  */
-#define PRE 32u
-#define PRE_ABOVE 25u
+#define PRE ((size_t)32)
+#define PRE_ABOVE ((size_t)25)
 static flowcal_real score(const flowcal_ctx *cx, const flowcal_cw *cw, size_t stride,
                           size_t half, flowcal_real best, flowcal_real *d)
 {

@@ -1,5 +1,5 @@
 /*
- * normalize.c - Hartley normalisation (NOTES.md): not in the paper, but without it the
+ * normalize.c - Hartley normalisation (docs/method.md): not in the paper, but without it the
  * algebraic fit loses an order of magnitude of accuracy, and single precision loses
  * even noise-free data.
  */

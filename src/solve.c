@@ -220,7 +220,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     flowcal_cw cw, pix, cal;
     flowcal_key key;
     flowcal_norm Tc;
-    flowcal_real ks2 = 0, sigma_c = 0;
+    flowcal_real ks2 = 0;
     flowcal_calibration calib;
     flowcal_real *scratch, sigma = 0;
     flowcal_status st;
@@ -346,7 +346,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
          * trimmed start can end in a worse basin, or have no closed form, where the
          * plain one calibrates; with gross outliers the plain start ends higher).
          * sigma from the first start's distances over the inliers. */
-        flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, cost2 = 0;
+        flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, cost2 = 0, sigma_c = 0;
         flowcal_key k2;
         flowcal_cw all, kc;
         uint32_t it2 = 0;
@@ -373,11 +373,15 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             key = k2;
             refine_it = it2;
         }
-        st = (have1 || have2) ? FLOWCAL_OK : (st != FLOWCAL_OK ? st : FLOWCAL_ERR_TOO_FEW_INLIERS);
+        if (have1 || have2) {
+            st = FLOWCAL_OK;
+        } else if (st == FLOWCAL_OK) {
+            st = FLOWCAL_ERR_TOO_FEW_INLIERS; /* neither refinement kept 8 samples */
+        }
         if (st == FLOWCAL_OK) {
             flowcal_key_to_cw(&key, &kc);
-            flowcal_classify(flow, n, &Tc, &kc, ks2, opt.inlier_k * opt.inlier_k * sigma_c * sigma_c,
-                     scratch, mask);
+            flowcal_classify(flow, n, &Tc, &kc, ks2,
+                             opt.inlier_k * opt.inlier_k * sigma_c * sigma_c, scratch, mask);
         }
     }
     if (st == FLOWCAL_OK && opt.refine) {

@@ -60,6 +60,7 @@ for r in $reals; do
     st=0
     cppcheck --enable=warning,style,performance,portability --std=c99 \
         --error-exitcode=1 --inline-suppr -q -Iinclude -Isrc "-DFLOWCAL_REAL_$r=1" \
+        -D__CPPCHECK__ \
         --template="$template" src/ > "$out/cppcheck-$r.txt" 2>&1 || st=$?
     grep -E '^[^ ]+:[0-9]+:[0-9]+: ' "$out/cppcheck-$r.txt" || true
     result "cppcheck FLOWCAL_REAL_$r" "$st"

@@ -130,7 +130,7 @@ Mat3 hat(const Vec3 &a)
     return H;
 }
 
-/* A pair as matrices: C symmetric, W = hat(w) (NOTES.md). */
+/* A pair as matrices: C symmetric, W = hat(w) (docs/method.md). */
 struct Pair {
     Mat3 C;
     Vec3 w;
@@ -224,7 +224,7 @@ void sampson(const Pair &p, ld kappa2, const Vec3 &m, const Vec3 &md, ld *g2, ld
     *g2abs = ga(0) * ga(0) + ga(1) * ga(1) + kappa2 * (wa(0) * wa(0) + wa(1) * wa(1));
 }
 
-/* §7.3 with the square root of NOTES.md: C - (w^T C w / |w|^4) w w^T, then
+/* §7.3 with the square root of docs/method.md: C - (w^T C w / |w|^4) w w^T, then
  * ||C||^2 + ||W||^2 = 1. Returns false for w = 0. */
 bool enforce(Pair &p)
 {
