@@ -68,6 +68,12 @@ for pkg in cmake gcc g++ clang libcmocka-dev libeigen3-dev liblapacke-dev pkg-co
     valgrind; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need="$need $pkg"
 done
+# the Python package's build needs the headers and venv of the Python that runs it
+if command -v python3 >/dev/null 2>&1 &&
+    ! python3 -c 'import venv, ensurepip, sysconfig, os; assert os.path.exists(sysconfig.get_paths()["include"] + "/Python.h")' \
+        >/dev/null 2>&1; then
+    need="$need python3-dev python3-venv"
+fi
 if [ -n "$need" ]; then
     section "installing:$need"
     sudo_=""
@@ -295,8 +301,25 @@ else
     real_absent "$tum"
 fi
 
-# Cortex-M and RISC-V under QEMU, when the port's script is present.
+# The Python package (tools/python): built from this tree into a venv, its pytest suite.
+if command -v python3 >/dev/null 2>&1; then
+    section "python package (tools/python)"
+    FLOWCAL_CHECK_DIR="$out" sh "$root/tools/python/test.sh"
+fi
+
+# Firmware flags and FPU modes (issue 16): -ffast-math with gcc and clang, both real
+# types; flush-to-zero on the host (MXCSR FTZ/DAZ) and on the boards (FPSCR.FZ/DN).
+section "fast-math (gcc, clang; -O2 -ffast-math)"
+FASTMATH_BUILD="$out/fastmath" sh "$root/tools/fastmath.sh"
+section "flush-to-zero (host MXCSR FTZ/DAZ, QEMU FPSCR.FZ/DN)"
+FTZ_BUILD="$out/ftz" sh "$root/tools/ftz.sh"
+
+# Cortex-M and RISC-V under QEMU, when the port's script is present; then the boards
+# built with clang (--target=thumbv7em-none-eabihf) at -Os and -O3 against the host.
 if [ -x "$root/ports/ci.sh" ]; then
     section "ports (QEMU)"
     FLOWCAL_PORT_BUILD="$out/port" "$root/ports/ci.sh"
+    section "ports: clang bare metal (QEMU)"
+    FLOWCAL_PORT_BUILD="$out/port" \
+        FLOWCAL_PORT_CONFIGS="m4f-clang m4f-clang-O3 m7-clang compare-clang" "$root/ports/ci.sh"
 fi
