@@ -315,11 +315,13 @@ section "flush-to-zero (host MXCSR FTZ/DAZ, QEMU FPSCR.FZ/DN)"
 FTZ_BUILD="$out/ftz" sh "$root/tools/ftz.sh"
 
 # Cortex-M and RISC-V under QEMU, when the port's script is present; then the boards
-# built with clang (--target=thumbv7em-none-eabihf) at -Os and -O3 against the host.
+# built with clang (--target=thumbv7em-none-eabihf): the M4F tests at -O2, -Os, -O3,
+# the M7 at -O2, and the answers of boards built at -Os/-O2/-O3 against the host.
 if [ -x "$root/ports/ci.sh" ]; then
     section "ports (QEMU)"
     FLOWCAL_PORT_BUILD="$out/port" "$root/ports/ci.sh"
     section "ports: clang bare metal (QEMU)"
     FLOWCAL_PORT_BUILD="$out/port" \
-        FLOWCAL_PORT_CONFIGS="m4f-clang m4f-clang-O3 m7-clang compare-clang" "$root/ports/ci.sh"
+        FLOWCAL_PORT_CONFIGS="m4f-clang m4f-clang-Os m4f-clang-O3 m7-clang compare-clang" \
+        "$root/ports/ci.sh"
 fi
