@@ -5,7 +5,7 @@ Run:  python3 -m pytest tests/real -q        (needs tools/flow/requirements.txt 
 Skipped when the data folder ($FLOWCAL_TUM_DATA, default ../shared/data/tum-fr1-desk
 beside the repository) is absent, or when OpenCV / numpy are not installed. The flowcal
 binary is $FLOWCAL_BIN, else it is built from this tree with CMake into
-/tmp/flowcal-tum-build ($FLOWCAL_TUM_BUILD). Takes ~5 s (plus ~10 s for a fresh build).
+build-tum/cli in the repository ($FLOWCAL_TUM_BUILD). Takes ~5 s (plus ~10 s for a fresh build).
 
 The pipeline (tools/flow/run_tum.evaluate) runs twice: on the plain flow ("plain") and on
 the flow referred to the mid-row instant of a 20 ms rolling shutter ("rs"), each solved

@@ -2,7 +2,7 @@
 """Regenerate the TUM fr1/desk evaluation of flowcal: flows, solves, truth, table, plots.
 
     python3 tools/flow/run_tum.py                      # everything, defaults below
-    python3 tools/flow/run_tum.py --flowcal /tmp/t6/tools/flowcal --no-plots
+    python3 tools/flow/run_tum.py --flowcal build/tools/flowcal --no-plots
 
 For every frame k and step s (s = 1, 2, 3 where frames k-s and k+s exist):
   1. flow at frame k (extract_flow.flow_at: corners, LK +-s frames with the
@@ -27,7 +27,7 @@ between the markers and only the tables are regenerated), docs/tum_results.json
 docs/img/*.png.
 
 The flowcal binary: --flowcal PATH, else $FLOWCAL_BIN, else it is built from this
-repository with CMake into /tmp/flowcal-tum-build (target flowcal_cli).
+repository with CMake into build-tum/cli (target flowcal_cli; $FLOWCAL_TUM_BUILD overrides).
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def find_flowcal(path: str | None) -> str:
         if not os.access(path, os.X_OK):
             raise SystemExit(f"run_tum: flowcal binary not executable: {path}")
         return path
-    build = os.environ.get("FLOWCAL_TUM_BUILD", "/tmp/flowcal-tum-build")
+    build = os.environ.get("FLOWCAL_TUM_BUILD", os.path.join(REPO, "build-tum", "cli"))
     exe = os.path.join(build, "tools", "flowcal")
     cmds = [["cmake", "-S", REPO, "-B", build, "-DFLOWCAL_ORACLE=OFF",
              "-DCMAKE_BUILD_TYPE=Release"],
@@ -216,7 +216,7 @@ def depth_files(data):
     return np.array([float(os.path.splitext(f)[0]) for f in names]), [os.path.join(d, f) for f in names]
 
 
-def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work="/tmp/flowcal_tum",
+def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work=os.path.join(REPO, "build-tum", "flows"),
              steps=STEPS, configs=None, offset=TIME_OFFSET, progress=True, rs_readout=0.0,
              library=None):
     """Runs the whole evaluation; returns a dict (also what goes to the JSON)."""
@@ -501,7 +501,8 @@ def main(argv=None):
     ap.add_argument("--library", metavar="TEXT",
                     help="what the binary was built from, for the page (default: this "
                          "repository's HEAD and whether src/ or include/ are modified)")
-    ap.add_argument("--work", default="/tmp/flowcal_tum", help="flows, points, inliers (default %(default)s)")
+    ap.add_argument("--work", default=os.path.join(REPO, "build-tum", "flows"),
+                    help="flows, points, inliers (default build-tum/flows in the repository)")
     ap.add_argument("--docs", default=os.path.join(REPO, "docs"), help="results page and img/ (default docs/)")
     ap.add_argument("--steps", default="1,2,3")
     ap.add_argument("--rolling-shutter", type=float, default=RS_READOUT, metavar="T",
