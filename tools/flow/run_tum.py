@@ -478,6 +478,14 @@ def write_md(res, path, res_rs=None):
 
 
 def to_json(res):
+    """res without its private fields, paths relative to the repository (the page and
+    the JSON are committed: no path of the machine that made them)."""
+    def rel(p):
+        return os.path.relpath(p, REPO) if isinstance(p, str) and os.path.isabs(p) else p
+
+    res = dict(res, data=rel(res.get("data")), calib=rel(res.get("calib")),
+               flowcal=rel(res.get("flowcal")))
+
     def clean(o):
         if isinstance(o, dict):
             return {k: clean(v) for k, v in o.items() if not k.startswith("_")}
