@@ -148,7 +148,7 @@ static size_t scatter_stride(size_t n)
             return (size_t)primes[k] % n;
         }
     }
-    return 1u; /* n is a multiple of all six: never for n < 2^32 ... but harmless */
+    return 1u; /* n a multiple of all six primes: impossible below 2^64, a guard */
 }
 
 /*
