@@ -185,16 +185,9 @@ def find_flowcal(path, cache):
 
 
 def library_version(label=None):
-    if label:
-        return label
-    try:
-        head = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
-                              capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "src", "include"],
-                               capture_output=True, text=True).stdout.strip()
-        return head + (" + uncommitted changes in src/ or include/" if dirty else "")
-    except OSError:
-        return "unknown"
+    """run_tum.library_version(): one owner for what the page says the binary is."""
+    import run_tum as RT
+    return RT.library_version(label)
 
 
 # ---- flow items and the cache --------------------------------------------------------

@@ -2,7 +2,7 @@
 ---
 # TUM RGB-D fr1 colour camera (Kinect v1), OpenCV model. Source: the TUM RGB-D
 # benchmark's calibration page (rounded there), full precision as in ORB_SLAM2's
-# Examples/Monocular/TUM1.yaml. See /work/shared/data/tum-fr1-desk/SOURCE.md.
+# Examples/Monocular/TUM1.yaml. See ../shared/data/tum-fr1-desk/SOURCE.md beside the repository.
 image_width: 640
 image_height: 480
 camera_matrix: !!opencv-matrix
