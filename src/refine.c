@@ -132,6 +132,55 @@ typedef struct problem {
     flowcal_model model;
 } problem;
 
+/* D (9 x NP, row-major): the pair's derivative along each parameter at k, 0 when held. */
+static void param_derivative(const flowcal_key *k, flowcal_model model, flowcal_real D[9 * NP])
+{
+    flowcal_real t1[3], t2[3];
+    int a, b;
+    tangents(k->v, t1, t2);
+    for (a = 0; a < NP; a++) {
+        flowcal_key dk;
+        flowcal_cw dcw;
+        direction(a, t1, t2, &dk);
+        key_to_dcw(k, &dk, &dcw);
+        for (b = 0; b < 6; b++) {
+            D[b * NP + a] = is_free(model, a) ? dcw.c[b] : FLOWCAL_R(0);
+        }
+        for (b = 0; b < 3; b++) {
+            D[(6 + b) * NP + a] = is_free(model, a) ? dcw.w[b] : FLOWCAL_R(0);
+        }
+    }
+}
+
+/* The derivative J over theta of one sample's distance d = r / |grad r|: over the
+ * pair's nine numbers p = (c0..c5, w0..w2) it is Jp = (a - (d / |grad|) G^T grad) / |grad|
+ * (a = dr/dp, G = dgrad/dp), then J = D^T Jp. gr, gg: the gradient and its square. */
+static void sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
+                            const flowcal_real gr[4], flowcal_real gg, flowcal_real d,
+                            flowcal_real kap, const flowcal_real D[9 * NP], flowcal_real J[NP])
+{
+    flowcal_real Jp[9], inv = FLOWCAL_R(1) / FLOWCAL_SQRT(gg), t = d * inv;
+    flowcal_real g0 = t * gr[0], g1 = t * gr[1], g2 = t * kap * gr[2], g3 = t * kap * gr[3];
+    int a, q;
+    Jp[0] = (m[0] * m[0] - FLOWCAL_R(2) * m[0] * g0) * inv;
+    Jp[1] = (FLOWCAL_R(2) * (m[0] * m[1] - m[1] * g0 - m[0] * g1)) * inv;
+    Jp[2] = (FLOWCAL_R(2) * (m[0] - g0)) * inv;
+    Jp[3] = (m[1] * m[1] - FLOWCAL_R(2) * m[1] * g1) * inv;
+    Jp[4] = (FLOWCAL_R(2) * (m[1] - g1)) * inv;
+    Jp[5] = inv;
+    Jp[6] = (md[1] - g3) * inv;
+    Jp[7] = (-md[0] + g2) * inv;
+    Jp[8] = (md[0] * m[1] - md[1] * m[0] + md[1] * g0 - md[0] * g1 - m[1] * g2 + m[0] * g3) *
+            inv;
+    for (a = 0; a < NP; a++) {
+        flowcal_real s = 0;
+        for (q = 0; q < 9; q++) {
+            s += Jp[q] * D[q * NP + a];
+        }
+        J[a] = s;
+    }
+}
+
 /*
  * The cost at k and, when H is not NULL, the Gauss-Newton normal equations H, g of
  * the distances d_i = r_i / |grad r_i| (Sampson, eq. 12's residual over its gradient
@@ -154,21 +203,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
     int a, b;
     flowcal_key_to_cw(k, &cw);
     if (H != NULL) {
-        /* D's columns: the pair's derivative along each parameter (0 when held) */
-        flowcal_real t1[3], t2[3];
-        tangents(k->v, t1, t2);
-        for (a = 0; a < NP; a++) {
-            flowcal_key dk;
-            flowcal_cw dcw;
-            direction(a, t1, t2, &dk);
-            key_to_dcw(k, &dk, &dcw);
-            for (b = 0; b < 6; b++) {
-                D[b * NP + a] = is_free(p->model, a) ? dcw.c[b] : FLOWCAL_R(0);
-            }
-            for (b = 0; b < 3; b++) {
-                D[(6 + b) * NP + a] = is_free(p->model, a) ? dcw.w[b] : FLOWCAL_R(0);
-            }
-        }
+        param_derivative(k, p->model, D);
         for (a = 0; a < NP * NP; a++) {
             H[a] = 0;
         }
@@ -195,28 +230,8 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
         }
         cnt++;
         if (H != NULL) {
-            /* Jp = (a - (d / |grad|) G^T grad) / |grad| over p = (c0..c5, w0..w2) */
-            flowcal_real Jp[9], J[NP], inv = FLOWCAL_R(1) / FLOWCAL_SQRT(gg), t = d * inv;
-            flowcal_real g0 = t * gr[0], g1 = t * gr[1], g2 = t * kap * gr[2],
-                         g3 = t * kap * gr[3];
-            int q;
-            Jp[0] = (m[0] * m[0] - FLOWCAL_R(2) * m[0] * g0) * inv;
-            Jp[1] = (FLOWCAL_R(2) * (m[0] * m[1] - m[1] * g0 - m[0] * g1)) * inv;
-            Jp[2] = (FLOWCAL_R(2) * (m[0] - g0)) * inv;
-            Jp[3] = (m[1] * m[1] - FLOWCAL_R(2) * m[1] * g1) * inv;
-            Jp[4] = (FLOWCAL_R(2) * (m[1] - g1)) * inv;
-            Jp[5] = inv;
-            Jp[6] = (md[1] - g3) * inv;
-            Jp[7] = (-md[0] + g2) * inv;
-            Jp[8] = (md[0] * m[1] - md[1] * m[0] + md[1] * g0 - md[0] * g1 - m[1] * g2 +
-                     m[0] * g3) * inv;
-            for (a = 0; a < NP; a++) {
-                flowcal_real s = 0;
-                for (q = 0; q < 9; q++) {
-                    s += Jp[q] * D[q * NP + a];
-                }
-                J[a] = s;
-            }
+            flowcal_real J[NP];
+            sample_jacobian(m, md, gr, gg, d, kap, D, J);
             for (a = 0; a < NP; a++) {
                 flowcal_real wa = wgt * J[a];
                 g[a] += wa * d;
