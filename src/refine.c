@@ -10,7 +10,8 @@
  */
 #include "flowcal_internal.h"
 
-#define NP 7 /* f, fdot, omega 1..3, two angles of v about the current direction */
+#define NP 7 /* the coordinates of direction(): f, fdot, f omega1, f omega2, omega3 and
+                two angles of the epipole */
 
 void flowcal_key_to_cw(const flowcal_key *k, flowcal_cw *cw)
 {
@@ -78,16 +79,80 @@ static void tangents(const flowcal_real v[3], flowcal_real t1[3], flowcal_real t
     t2[2] = v[0] * t1[1] - v[1] * t1[0];
 }
 
-/* The direction of parameter j (0..NP-1) as a change of the key. */
-static void direction(int j, const flowcal_real t1[3], const flowcal_real t2[3],
-                      flowcal_key *d)
+/*
+ * The LM's coordinates: f, z = fdot / f, a = (f omega1, f omega2, omega3) and the unit
+ * epipole u = (-f v1, -f v2, v3) / |.|, the direction of w. In them W and c2, c4, c5 do
+ * not depend on f, up to the pair's common scale (c2 = -(a1 u3 - u1 a3 - z u2) / 2,
+ * c5 = u1 a1 + u2 a2): along f only C's quadratic terms c0, c1, c3 move, as 1/f^2. In
+ * (f, omega, v) a change of f at fixed v moves the epipole in the image, so the cost's
+ * valley along f is curved there and Gauss-Newton steps overshoot it; LM then crawled
+ * along it with damped steps (measured, n = 1000, 25% outliers: 30 iterations and
+ * still moving, against 4 to 12 here; on TUM fr1/desk --fixed-focal 12.9% -> 11.3%).
+ */
+static void epipole(const flowcal_key *k, flowcal_real u[3])
 {
+    flowcal_real nu;
     int i;
-    d->f = (j == 0) ? FLOWCAL_R(1) : FLOWCAL_R(0);
-    d->fdot = (j == 1) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+    u[0] = -k->f * k->v[0];
+    u[1] = -k->f * k->v[1];
+    u[2] = k->v[2];
+    nu = FLOWCAL_SQRT(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
     for (i = 0; i < 3; i++) {
-        d->omega[i] = (j == 2 + i) ? FLOWCAL_R(1) : FLOWCAL_R(0);
-        d->v[i] = (j == 5) ? t1[i] : ((j == 6) ? t2[i] : FLOWCAL_R(0));
+        u[i] /= nu;
+    }
+}
+
+/* dv for a change dp of p = (-u1/f, -u2/f, u3), v = p / |p|. */
+static void dv_of(const flowcal_real v[3], flowcal_real np, const flowcal_real dp[3],
+                  flowcal_real dv[3])
+{
+    flowcal_real vd = v[0] * dp[0] + v[1] * dp[1] + v[2] * dp[2];
+    int i;
+    for (i = 0; i < 3; i++) {
+        dv[i] = (dp[i] - vd * v[i]) / np;
+    }
+}
+
+/* The direction of parameter j (0..NP-1) as a change of the key; t1, t2 complete u. */
+static void direction(int j, const flowcal_key *k, const flowcal_real u[3],
+                      const flowcal_real t1[3], const flowcal_real t2[3], flowcal_key *d)
+{
+    const flowcal_real f = k->f;
+    flowcal_real p[3], np, dp[3] = {0, 0, 0};
+    int i, move_v = 0;
+    p[0] = -u[0] / f;
+    p[1] = -u[1] / f;
+    p[2] = u[2];
+    np = FLOWCAL_SQRT(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    d->f = 0;
+    d->fdot = 0;
+    for (i = 0; i < 3; i++) {
+        d->omega[i] = 0;
+        d->v[i] = 0;
+    }
+    if (j == 0) {
+        d->f = 1;
+        d->fdot = k->fdot / f;
+        d->omega[0] = -k->omega[0] / f;
+        d->omega[1] = -k->omega[1] / f;
+        dp[0] = -p[0] / f;
+        dp[1] = -p[1] / f;
+        move_v = 1;
+    } else if (j == 1) {
+        d->fdot = 1;
+    } else if (j == 2 || j == 3) {
+        d->omega[j - 2] = FLOWCAL_R(1) / f;
+    } else if (j == 4) {
+        d->omega[2] = 1;
+    } else {
+        const flowcal_real *t = (j == 5) ? t1 : t2;
+        dp[0] = -t[0] / f;
+        dp[1] = -t[1] / f;
+        dp[2] = t[2];
+        move_v = 1;
+    }
+    if (move_v) {
+        dv_of(k->v, np, dp, d->v);
     }
 }
 
@@ -135,13 +200,14 @@ typedef struct problem {
 /* D (9 x NP, row-major): the pair's derivative along each parameter at k, 0 when held. */
 static void param_derivative(const flowcal_key *k, flowcal_model model, flowcal_real D[9 * NP])
 {
-    flowcal_real t1[3], t2[3];
+    flowcal_real t1[3], t2[3], u[3];
     int a, b;
-    tangents(k->v, t1, t2);
+    epipole(k, u);
+    tangents(u, t1, t2);
     for (a = 0; a < NP; a++) {
         flowcal_key dk;
         flowcal_cw dcw;
-        direction(a, t1, t2, &dk);
+        direction(a, k, u, t1, t2, &dk);
         key_to_dcw(k, &dk, &dcw);
         for (b = 0; b < 6; b++) {
             D[b * NP + a] = is_free(model, a) ? dcw.c[b] : FLOWCAL_R(0);
@@ -314,29 +380,87 @@ static void chol_solve(const flowcal_real L[NP * NP], flowcal_real x[NP])
     }
 }
 
-/* k moved by the step x along the parameter directions; 0 if f would not stay > 0. */
+/* k moved by the step x in the coordinates of direction(); 0 if f would not stay > 0. */
 static int apply(const flowcal_key *k, const flowcal_real x[NP], flowcal_model model,
                  flowcal_key *out)
 {
-    flowcal_real t1[3], t2[3], nv;
+    flowcal_real u[3], t1[3], t2[3], nv, f, z = k->fdot / k->f, a0, a1;
     int i;
+    epipole(k, u);
+    tangents(u, t1, t2);
     *out = *k;
-    tangents(k->v, t1, t2);
-    if (is_free(model, 0)) {
-        out->f = k->f + x[0];
+    a0 = k->f * k->omega[0];
+    a1 = k->f * k->omega[1];
+    f = is_free(model, 0) ? k->f + x[0] : k->f;
+    if (!(f > 0) || !FLOWCAL_ISFINITE(f)) {
+        return 0;
     }
     if (is_free(model, 1)) {
-        out->fdot = k->fdot + x[1];
+        z += x[1] / k->f;
     }
+    out->f = f;
+    out->fdot = z * f;
+    out->omega[0] = (a0 + x[2]) / f;
+    out->omega[1] = (a1 + x[3]) / f;
+    out->omega[2] = k->omega[2] + x[4];
     for (i = 0; i < 3; i++) {
-        out->omega[i] = k->omega[i] + x[2 + i];
-        out->v[i] = k->v[i] + x[5] * t1[i] + x[6] * t2[i];
+        u[i] += x[5] * t1[i] + x[6] * t2[i];
     }
+    out->v[0] = -u[0] / f;
+    out->v[1] = -u[1] / f;
+    out->v[2] = u[2];
     nv = FLOWCAL_SQRT(out->v[0] * out->v[0] + out->v[1] * out->v[1] + out->v[2] * out->v[2]);
     for (i = 0; i < 3; i++) {
         out->v[i] /= nv;
     }
-    return out->f > 0 && FLOWCAL_ISFINITE(out->f) && FLOWCAL_ISFINITE(out->fdot);
+    /* keep v's sign: the hemisphere of the key it came from */
+    if (out->v[0] * k->v[0] + out->v[1] * k->v[1] + out->v[2] * k->v[2] < 0) {
+        for (i = 0; i < 3; i++) {
+            out->v[i] = -out->v[i];
+        }
+    }
+    return FLOWCAL_ISFINITE(out->fdot);
+}
+
+/* The covariance s^2 H^-1 of the coordinates (0 in held rows and columns; all 0 without
+ * a factor, L = NULL) from H's Cholesky factor L, and the gradient G[a][q] along
+ * coordinate a of each reported quantity q: f, fdot, omega 1..3 and the two tangent
+ * angles of v (sd = sqrt of G[.][q]^T cov G[.][q]: the coordinates of the refinement are
+ * not the reported quantities). */
+static void covariance(const flowcal_real L[NP * NP], flowcal_model model, flowcal_real s2,
+                       const flowcal_key *k, flowcal_real cov[NP * NP],
+                       flowcal_real G[NP][NP])
+{
+    flowcal_real u[3], t1[3], t2[3], s1[3], s2v[3];
+    int a, i;
+    for (a = 0; a < NP; a++) {
+        flowcal_real e[NP];
+        for (i = 0; i < NP; i++) {
+            e[i] = (i == a) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+        }
+        if (L != NULL && is_free(model, a)) {
+            chol_solve(L, e);
+        }
+        for (i = 0; i < NP; i++) {
+            cov[i * NP + a] = (L != NULL && is_free(model, a) && is_free(model, i))
+                                  ? s2 * e[i]
+                                  : FLOWCAL_R(0);
+        }
+    }
+    epipole(k, u);
+    tangents(u, t1, t2);
+    tangents(k->v, s1, s2v);
+    for (a = 0; a < NP; a++) {
+        flowcal_key d;
+        direction(a, k, u, t1, t2, &d);
+        G[a][0] = d.f;
+        G[a][1] = d.fdot;
+        G[a][2] = d.omega[0];
+        G[a][3] = d.omega[1];
+        G[a][4] = d.omega[2];
+        G[a][5] = d.v[0] * s1[0] + d.v[1] * s1[1] + d.v[2] * s1[2];
+        G[a][6] = d.v[0] * s2v[0] + d.v[1] * s2v[1] + d.v[2] * s2v[2];
+    }
 }
 
 flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
@@ -419,37 +543,39 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
         flowcal_real s2 = (used > (size_t)free_count)
                               ? FLOWCAL_R(2) * cost / (flowcal_real)(used - (size_t)free_count)
                               : FLOWCAL_R(0);
-        flowcal_real var[NP];
+        flowcal_real cov[NP * NP], G[NP][NP];
         /* Without a positive pivot, a ridge at rounding level: a near-exact fit in
          * single precision (nine clean samples) rounds H's weakest direction away,
          * and the ridge bounds its variance by s^2 / (64 eps H_ii), still tiny when
          * the residuals are, and huge when they are noise. */
         int ok = cholesky(H, model, FLOWCAL_R(0), L) ||
                  cholesky(H, model, FLOWCAL_R(64) * FLOWCAL_EPS, L);
-        for (j = 0; j < NP; j++) {
-            int i;
-            flowcal_real e[NP];
-            var[j] = 0;
-            if (!is_free(model, j)) {
-                continue;
+        covariance(ok ? L : NULL, model, s2, key, cov, G);
+        for (j = 0; j < 7; j++) {
+            /* f, fdot, omega and the two tangent angles of v, each a function of the
+             * coordinates with the gradient G[.][j]: var = G^T cov G */
+            flowcal_real var = 0;
+            int a, b, seen = 0;
+            for (a = 0; a < NP; a++) {
+                seen |= is_free(model, a) && G[a][j] != 0;
+                for (b = 0; b < NP; b++) {
+                    var += G[a][j] * cov[a * NP + b] * G[b][j];
+                }
             }
-            if (!ok) {
-                var[j] = FLOWCAL_REAL_MAX;
-                continue;
+            if (!ok && seen) {
+                var = FLOWCAL_REAL_MAX; /* a direction the data do not fix */
             }
-            for (i = 0; i < NP; i++) {
-                e[i] = (i == j) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+            if (j < 5) {
+                sd[j] = (var >= FLOWCAL_REAL_MAX) ? FLOWCAL_REAL_MAX : FLOWCAL_SQRT(var);
+            } else if (j == 5) {
+                sd[5] = var;
+            } else {
+                /* the angle of v: the two tangent angles are orthogonal, small rotations */
+                sd[5] = (sd[5] >= FLOWCAL_REAL_MAX || var >= FLOWCAL_REAL_MAX)
+                            ? FLOWCAL_REAL_MAX
+                            : FLOWCAL_SQRT(sd[5] + var);
             }
-            chol_solve(L, e);
-            var[j] = s2 * e[j];
         }
-        for (j = 0; j < 5; j++) {
-            sd[j] = (var[j] >= FLOWCAL_REAL_MAX) ? FLOWCAL_REAL_MAX : FLOWCAL_SQRT(var[j]);
-        }
-        /* the angle of v: the two tangent angles are orthogonal, small rotations */
-        sd[5] = (var[5] >= FLOWCAL_REAL_MAX || var[6] >= FLOWCAL_REAL_MAX)
-                    ? FLOWCAL_REAL_MAX
-                    : FLOWCAL_SQRT(var[5] + var[6]);
     }
     return FLOWCAL_OK;
 }

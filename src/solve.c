@@ -204,6 +204,7 @@ static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
  * closed form: a few steps do that, and the refinement minimises the same Sampson
  * distances over theta; without it, IRLS to convergence. */
 #define FIT_STEPS 3u
+#define PROBE_ITERATIONS 5u
 static uint32_t fit_steps(const flowcal_options *opt)
 {
     return (opt->refine && opt->max_iterations > FIT_STEPS) ? FIT_STEPS
@@ -366,8 +367,22 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
         }
         if (have2) {
-            have2 = refine_start(flow, n, &Tc, &opt, ks2, c2, &k2, &cost2, &it2) ==
+            /* The second start gets PROBE_ITERATIONS; it goes on to convergence only
+             * if it is below the first start's cost by then: a start in a worse basin
+             * (with gross outliers the plain fit's) does not get there, and would
+             * otherwise take the full max_iterations to say so. */
+            flowcal_options probe = opt;
+            uint32_t it3 = 0;
+            probe.max_iterations = (opt.max_iterations < PROBE_ITERATIONS) ? opt.max_iterations
+                                                                             : PROBE_ITERATIONS;
+            have2 = refine_start(flow, n, &Tc, &probe, ks2, c2, &k2, &cost2, &it2) ==
                     FLOWCAL_OK && (!have1 || cost2 < cost);
+            if (have2 && it2 == probe.max_iterations && opt.max_iterations > it2) {
+                probe.max_iterations = opt.max_iterations - it2;
+                have2 = refine_start(flow, n, &Tc, &probe, ks2, c2, &k2, &cost2, &it3) ==
+                        FLOWCAL_OK && (!have1 || cost2 < cost);
+                it2 += it3;
+            }
         }
         if (have2) {
             key = k2;
@@ -390,9 +405,13 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         refine_it += it;
     }
     if (st == FLOWCAL_OK && opt.refine && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
-        !(FLOWCAL_R(2) * sd[0] < key.f)) {
-        /* f - 2 sd <= 0: an answer for f would be a number the data do not hold
-         * (measured on real flow: such answers were off by 50-95%) */
+        !(FLOWCAL_R(4) * sd[0] < key.f)) {
+        /* The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
+         * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
+         * interval to trust is q +- 2 sd_q for q = 1/f^2, sd_q = 2 sd / f^3; when it
+         * holds 0, f = infinity fits as well and an answer would be a number the data
+         * do not hold. That is 4 sd >= f. (f - 2 sd <= 0, the same test on f itself,
+         * let a refinement that had run off to f = 2e9 px on forward motion answer.) */
         st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
     }
     if (st == FLOWCAL_OK && opt.refine) {
