@@ -72,21 +72,30 @@ uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap)
     return m >= (flowcal_real)cap ? cap : (uint32_t)m;
 }
 
-/* Distances of all samples to cw into d; returns how many are within thr2. */
-static size_t distances(const flowcal_ctx *cx, const flowcal_cw *cw, flowcal_real *d)
+/*
+ * The search sees `count` samples: all n, or when n is larger the first LMEDS_SUB of
+ * the walk i_k = k step mod n with a step coprime with n (scatter_stride()), so that a
+ * tracker's scan order does not bias which ones (k -> i_k is one add and compare).
+ * Measured at n = 1000, 25% outliers: the search costs a quarter, and the ratios to a
+ * fit on the true inliers do not move beyond their noise (BENCHMARKS.md).
+ */
+static size_t walk_next(size_t i, size_t step, size_t n)
 {
-    const flowcal_flow *flow = cx->flow;
-    const size_t n = cx->n;
-    const flowcal_norm *T = &cx->T;
-    const flowcal_weighting wt = cx->wt;
-    const flowcal_real kappa2 = cx->kappa2;
-    size_t i;
-    for (i = 0; i < n; i++) {
+    i += step;
+    return (i >= n) ? i - n : i;
+}
+
+/* Distances to cw of the first count samples of the walk by step, d[k] for sample i_k. */
+static void distances(const flowcal_ctx *cx, const flowcal_cw *cw, size_t count,
+                      size_t stride, flowcal_real *d)
+{
+    size_t k, i = 0;
+    for (k = 0; k < count; k++) {
         flowcal_real m[2], md[2];
-        flowcal_normalize_point(T, &flow[i], m, md);
-        d[i] = flowcal_distance2(cw, wt, kappa2, m, md);
+        flowcal_normalize_point(&cx->T, &cx->flow[i], m, md);
+        d[k] = flowcal_distance2(cw, cx->wt, cx->kappa2, m, md);
+        i = walk_next(i, stride, cx->n);
     }
-    return n;
 }
 
 static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
@@ -106,36 +115,29 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
  *  - preemptive: a candidate at least as good as the best has at least h of n
  *    samples below `best` (h > n/2), so among the first PRE samples visited at least
  *    half are below it but for chance. More than PRE_ABOVE of PRE above is a binomial
- *    tail of 2.7e-4 at p = 1/2: rejected. Samples are visited in a scattered order
- *    (a stride coprime with n), so that a tracker's scan order does not bias them.
+ *    tail of 2.7e-4 at p = 1/2: rejected. Samples are visited in the walk's order.
  *  - exact: once more than n - h samples are at or above `best`, its h-th smallest
  *    distance cannot be below it.
  */
 #define PRE ((size_t)32)
 #define PRE_ABOVE ((size_t)25)
-static flowcal_real score(const flowcal_ctx *cx, const flowcal_cw *cw, size_t stride,
-                          size_t half, flowcal_real best, flowcal_real *d)
+static flowcal_real score(const flowcal_ctx *cx, const flowcal_cw *cw, size_t count,
+                          size_t stride, size_t half, flowcal_real best, flowcal_real *d)
 {
-    const flowcal_flow *flow = cx->flow;
-    const size_t n = cx->n;
-    const flowcal_norm *T = &cx->T;
-    const flowcal_weighting wt = cx->wt;
-    const flowcal_real kappa2 = cx->kappa2;
     size_t k, i = 0, above = 0;
-    const size_t limit = n - half - 1u; /* most samples >= best a better one can have */
-    for (k = 0; k < n; k++) {
+    const size_t limit = count - half - 1u; /* most samples >= best a better one can have */
+    for (k = 0; k < count; k++) {
         flowcal_real m[2], md[2], dk;
-        flowcal_normalize_point(T, &flow[i], m, md);
-        dk = flowcal_distance2(cw, wt, kappa2, m, md);
-        d[i] = dk;
+        flowcal_normalize_point(&cx->T, &cx->flow[i], m, md);
+        dk = flowcal_distance2(cw, cx->wt, cx->kappa2, m, md);
+        d[k] = dk;
         above += (dk >= best) ? 1u : 0u;
-        if (above > limit || (k + 1u == PRE && n >= 2u * PRE && above > PRE_ABOVE)) {
+        if (above > limit || (k + 1u == PRE && count >= 2u * PRE && above > PRE_ABOVE)) {
             return FLOWCAL_REAL_MAX;
         }
-        i += stride;
-        i = (i >= n) ? i - n : i;
+        i = walk_next(i, stride, cx->n);
     }
-    return flowcal_select(d, n, half);
+    return flowcal_select(d, count, half);
 }
 
 /* A stride coprime with n (a prime that does not divide it), for score()'s order. */
@@ -173,32 +175,33 @@ static size_t scatter_stride(size_t n)
  *    rounds are spent only while LO is still moving (a rough start needs 4 to 7).
  */
 #define LO_ROUNDS 8
+#define LMEDS_SUB ((size_t)256) /* samples the search sees, at most */
 #define LO_ROUNDS_EACH 2 /* for each new best, before the adaptive count */
 #define LO_SUBSETS 6
 #define LO_SIZE 14u /* two minimal samples: clean more often than larger ones */
 static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mask,
-                      uint32_t *state, size_t half, size_t stride, int rounds,
+                      uint32_t *state, size_t count, size_t step, size_t stride, size_t half,
+                      int rounds,
                       flowcal_cw *best, flowcal_real *best_med, int *raw)
 {
-    const size_t n = cx->n;
     const flowcal_options *opt = cx->opt;
     const flowcal_real sigma_floor = flowcal_sigma_floor(cx->kappa2);
     int round, r;
-    size_t i;
+    size_t i, k;
     for (round = 0; round < rounds; round++) {
         flowcal_real sg, thr2, k2 = opt->inlier_k * opt->inlier_k;
         uint32_t nb = 0;
         int improved = 0;
-        distances(cx, best, scratch);
-        sg = flowcal_band_sigma(scratch, n, *best_med, k2, sigma_floor, *raw ? 7u : 0u);
+        distances(cx, best, count, step, scratch);
+        sg = flowcal_band_sigma(scratch, count, *best_med, k2, sigma_floor, *raw ? 7u : 0u);
         thr2 = k2 * sg * sg;
-        distances(cx, best, scratch);
-        for (i = 0; i < n; i++) {
+        distances(cx, best, count, step, scratch);
+        for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
             /* bit 1: the band; bit 2: its inner half, distance <= 0.6745 sigma (the
              * median of |N(0, sigma^2)|; scratch holds squares, 0.6745^2 = 0.455) */
-            mask[i] = (uint8_t)(((scratch[i] <= thr2) ? 2u : 0u) |
-                                ((scratch[i] <= FLOWCAL_R(0.455) * sg * sg) ? 4u : 0u));
-            nb += (scratch[i] <= thr2) ? 1u : 0u;
+            mask[i] = (uint8_t)(((scratch[k] <= thr2) ? 2u : 0u) |
+                                ((scratch[k] <= FLOWCAL_R(0.455) * sg * sg) ? 4u : 0u));
+            nb += (scratch[k] <= thr2) ? 1u : 0u;
         }
         if (nb < 2u * FLOWCAL_MIN_POINTS) {
             break;
@@ -206,7 +209,7 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
         for (r = 0; r <= LO_SUBSETS; r++) {
             flowcal_cw cand;
             flowcal_real med;
-            for (i = 0; i < n; i++) {
+            for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
                 /* subset r = 0 is the whole band, r = 1 its inner half; the others
                  * keep LO_SIZE/nb of it */
                 uint8_t in = (uint8_t)((r == 1) ? ((mask[i] & 4u) != 0u)
@@ -217,7 +220,7 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
             if (flowcal_fit_step_warm(cx, mask, FLOWCAL_R(0), best, &cand) != FLOWCAL_OK) {
                 continue;
             }
-            med = score(cx, &cand, stride, half, *best_med, scratch);
+            med = score(cx, &cand, count, stride, half, *best_med, scratch);
             if (med < *best_med) {
                 *best_med = med;
                 *best = cand;
@@ -229,7 +232,7 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
             break;
         }
     }
-    for (i = 0; i < n; i++) {
+    for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
         mask[i] = 0;
     }
 }
@@ -249,45 +252,56 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
                                           opt->max_samples);
     uint32_t m = m_min, s;
     flowcal_real best = FLOWCAL_REAL_MAX, k2 = opt->inlier_k * opt->inlier_k, thr2;
+    /* The search (samples, scores, local optimisation) runs on the first `count`
+     * samples of the walk, so that its cost does not grow with n; the inlier mask and
+     * sigma at the end are over all n. */
+    const size_t count = (n > LMEDS_SUB) ? LMEDS_SUB : n, stride = scatter_stride(n);
+    /* the walk over the samples the search sees: in index order when that is all of
+     * them (score() still visits them scattered), else the scattered one */
+    const size_t step = (count == n) ? 1u : stride;
     /* The h-th smallest squared distance, h = floor(n/2) + floor((p+1)/2) with p = 7
      * unknowns (Rousseeuw and Leroy 1987): the plain median would, for n < 14, fall
      * among the sample's own seven zero distances and tell no candidate apart. */
-    size_t i, half = n / 2u + 3u, stride = scatter_stride(n);
+    size_t i, half = count / 2u + 3u;
     int found = 0, raw = 1;
-
+    for (i = 0; i < n; i++) {
+        mask[i] = 0; /* local_opt() uses bits 0..2 of the samples it sees */
+    }
     for (s = 0; s < m; s++) {
         uint32_t idx[7];
         flowcal_real rows[63];
         flowcal_cw cand[3];
-        int k, nc;
-        flowcal_sample7(&state, n, idx);
-        for (k = 0; k < 7; k++) {
+        int nc, c;
+        flowcal_sample7(&state, count, idx);
+        for (c = 0; c < 7; c++) {
             flowcal_real pm[2], pd[2];
-            flowcal_normalize_point(T, &flow[idx[k]], pm, pd);
-            flowcal_design_row(pm, pd, &rows[9u * (size_t)k]);
+            /* sample idx of the walk: (idx step) mod n */
+            size_t j = (size_t)(((uint64_t)idx[c] * (uint64_t)step) % (uint64_t)n);
+            flowcal_normalize_point(T, &flow[j], pm, pd);
+            flowcal_design_row(pm, pd, &rows[9u * (size_t)c]);
         }
         nc = flowcal_seven_point(rows, cand);
-        for (k = 0; k < nc; k++) {
-            flowcal_real med = score(cx, &cand[k], stride, half, best,
-                                     scratch);
+        for (c = 0; c < nc; c++) {
+            flowcal_real med = score(cx, &cand[c], count, stride, half, best, scratch);
             if (med < best) {
                 best = med;
-                out->cw = cand[k];
+                out->cw = cand[c];
                 found = 1;
                 raw = 1;
                 if (opt->reclassify) {
-                    local_opt(cx, scratch, mask, &state, half,
-                              stride, LO_ROUNDS_EACH, &out->cw, &best, &raw);
-                    distances(cx, &out->cw, scratch);
+                    local_opt(cx, scratch, mask, &state, count, step, stride, half,
+                              LO_ROUNDS_EACH, &out->cw, &best, &raw);
+                    distances(cx, &out->cw, count, step, scratch);
                 }
                 if (opt->adaptive) {
                     /* Sample count for the outlier share this fit implies. */
-                    flowcal_real sg = flowcal_band_sigma(scratch, n, best, k2, sigma_floor,
-                                                 raw ? 7u : 0u), eps;
+                    flowcal_real sg = flowcal_band_sigma(scratch, count, best, k2,
+                                                         sigma_floor, raw ? 7u : 0u),
+                                 eps;
                     uint32_t ma;
-                    eps = FLOWCAL_R(1) - (flowcal_real)count_within(scratch, n,
+                    eps = FLOWCAL_R(1) - (flowcal_real)count_within(scratch, count,
                                                                     k2 * sg * sg) /
-                                             (flowcal_real)n;
+                                             (flowcal_real)count;
                     ma = flowcal_sample_count(eps, opt->confidence, opt->max_samples);
                     m = ma > m_min ? ma : m_min;
                 }
@@ -300,14 +314,16 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
     }
     if (opt->reclassify) {
         /* the final best to convergence: every stage after this starts from its band */
-        local_opt(cx, scratch, mask, &state, half, stride,
-                  LO_ROUNDS, &out->cw, &best, &raw);
+        local_opt(cx, scratch, mask, &state, count, step, stride, half, LO_ROUNDS, &out->cw,
+                  &best, &raw);
     }
+    /* Over all n: the band's sigma from the search's median (an estimate of the same
+     * order statistic), then the mask. */
     out->median = best;
-    distances(cx, &out->cw, scratch);
+    distances(cx, &out->cw, n, 1u, scratch);
     out->sigma = flowcal_band_sigma(scratch, n, best, k2, sigma_floor, raw ? 7u : 0u);
     thr2 = k2 * out->sigma * out->sigma;
-    distances(cx, &out->cw, scratch);
+    distances(cx, &out->cw, n, 1u, scratch);
     for (i = 0; i < n; i++) {
         mask[i] = (scratch[i] <= thr2) ? 1u : 0u;
     }

@@ -195,6 +195,7 @@ typedef struct problem {
     flowcal_real kappa;
     flowcal_real c2;
     flowcal_model model;
+    int newton; /* H with Tukey's rho'' rather than the IRLS weight (see evaluate()) */
 } problem;
 
 /* D (9 x NP, row-major): the pair's derivative along each parameter at k, 0 when held. */
@@ -260,7 +261,7 @@ static void sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
  * data.) *used counts the samples with a positive weight.
  */
 static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_real H[NP * NP],
-                             flowcal_real g[NP], size_t *used)
+                             flowcal_real Hd[NP], flowcal_real g[NP], size_t *used)
 {
     flowcal_cw cw;
     flowcal_real D[9 * NP], cost = 0;
@@ -275,6 +276,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
         }
         for (a = 0; a < NP; a++) {
             g[a] = 0;
+            Hd[a] = 0;
         }
     }
     for (i = 0; i < p->n; i++) {
@@ -296,11 +298,22 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
         }
         cnt++;
         if (H != NULL) {
-            flowcal_real J[NP];
+            flowcal_real J[NP], wh = wgt;
             sample_jacobian(m, md, gr, gg, d, kap, D, J);
+            if (p->newton && p->c2 > 0) {
+                /* Tukey's rho'' = (1 - u)(1 - 5u), u = d^2 / c^2, not the IRLS weight
+                 * (1 - u)^2, which is too large for samples near the cutoff and makes
+                 * the steps converge only linearly along the weakest direction
+                 * (measured: 30 iterations at n = 10^4, still moving 0.005 sd each,
+                 * against 3 to 5 with it). It can be negative, so the damping uses the
+                 * IRLS diagonal Hd, and it is used only near the minimum. */
+                flowcal_real u = d * d / p->c2;
+                wh = (FLOWCAL_R(1) - u) * (FLOWCAL_R(1) - FLOWCAL_R(5) * u);
+            }
             for (a = 0; a < NP; a++) {
-                flowcal_real wa = wgt * J[a];
-                g[a] += wa * d;
+                flowcal_real wa = wh * J[a];
+                g[a] += wgt * J[a] * d;
+                Hd[a] += wgt * J[a] * J[a];
                 for (b = a; b < NP; b++) {
                     H[a * NP + b] += wa * J[b];
                 }
@@ -318,10 +331,11 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
     return cost;
 }
 
-/* Cholesky factor L (lower, row-major) of the free block of H + lambda diag(H); 0 when
- * that is not positive definite to working precision. Held parameters get L = 1. */
-static int cholesky(const flowcal_real H[NP * NP], flowcal_model model, flowcal_real lambda,
-                    flowcal_real L[NP * NP])
+/* Cholesky factor L (lower, row-major) of the free block of H + lambda diag(Hd), Hd the
+ * Gauss-Newton diagonal (> 0; H's own unless H holds rho''); 0 when that is not
+ * positive definite to working precision. Held parameters get L = 1. */
+static int cholesky(const flowcal_real H[NP * NP], const flowcal_real Hd[NP],
+                    flowcal_model model, flowcal_real lambda, flowcal_real L[NP * NP])
 {
     int i, j, k;
     for (i = 0; i < NP * NP; i++) {
@@ -337,7 +351,7 @@ static int cholesky(const flowcal_real H[NP * NP], flowcal_model model, flowcal_
             if (!is_free(model, j)) {
                 continue;
             }
-            s = H[i * NP + j] + ((i == j) ? lambda * H[i * NP + i] : FLOWCAL_R(0));
+            s = H[i * NP + j] + ((i == j) ? lambda * Hd[i] : FLOWCAL_R(0));
             for (k = 0; k < j; k++) {
                 s -= L[i * NP + k] * L[j * NP + k];
             }
@@ -348,7 +362,7 @@ static int cholesky(const flowcal_real H[NP * NP], flowcal_model model, flowcal_
                  * then gets the large variance it has, times a residual variance that
                  * is tiny on clean flow (a narrow field of view in single precision
                  * has pivots of 1e-6 of the diagonal and f good to 1e-5). */
-                flowcal_real floor = (lambda > 0) ? FLOWCAL_R(64) * FLOWCAL_EPS * H[i * NP + i]
+                flowcal_real floor = (lambda > 0) ? FLOWCAL_R(64) * FLOWCAL_EPS * Hd[i]
                                                   : FLOWCAL_R(0);
                 if (!(s > floor) || !FLOWCAL_ISFINITE(s)) {
                     return 0;
@@ -470,7 +484,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                               uint32_t *iterations)
 {
     problem p;
-    flowcal_real H[NP * NP], g[NP], L[NP * NP], cost, lambda = FLOWCAL_R(1e-4);
+    flowcal_real H[NP * NP], Hd[NP], g[NP], L[NP * NP], cost, lambda = FLOWCAL_R(1e-4);
     size_t used = 0;
     uint32_t it;
     int j, free_count = 0;
@@ -481,10 +495,11 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
     p.kappa = FLOWCAL_SQRT(kappa2);
     p.c2 = c2;
     p.model = model;
+    p.newton = 0;
     for (j = 0; j < NP; j++) {
         free_count += is_free(model, j);
     }
-    cost = evaluate(&p, key, H, g, &used);
+    cost = evaluate(&p, key, H, Hd, g, &used);
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
@@ -496,13 +511,13 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
         /* At most 12 tenfold increases of lambda: from 1e-4 to 1e8 times the diagonal,
          * by which the step is a gradient step smaller than any that matters. */
         for (tries = 0; tries < 12 && !accepted; tries++) {
-            if (cholesky(H, model, lambda, L)) {
+            if (cholesky(H, Hd, model, lambda, L)) {
                 for (j = 0; j < NP; j++) {
                     x[j] = is_free(model, j) ? -g[j] : FLOWCAL_R(0);
                 }
                 chol_solve(L, x);
                 if (apply(key, x, model, &next)) {
-                    c1 = evaluate(&p, &next, NULL, NULL, &u1);
+                    c1 = evaluate(&p, &next, NULL, NULL, NULL, &u1);
                     accepted = (c1 <= cost) && (u1 >= FLOWCAL_MIN_POINTS);
                 }
             }
@@ -521,10 +536,16 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
              * variance, and a parameter k sd from the minimum costs k^2 s^2 / 2 more,
              * so a drop below 1e-4 cost / used is k < 0.01. (tol, relative to the
              * cost, stops it earlier if larger.) */
-            flowcal_real drop = cost - c1;
-            cost = evaluate(&p, key, H, g, &used);
+            flowcal_real drop = cost - c1, un = (flowcal_real)(used > 0 ? used : 1u);
+            if (drop * un < FLOWCAL_R(1e-2) * cost) {
+                /* within a tenth of a sd: Newton's steps from here (switching at 1 sd
+                 * or from the start found other minima on TUM: --fixed-focal 10.9% ->
+                 * 12.1%, and the RS-corrected flows 3.0% -> 4.4%) */
+                p.newton = 1;
+            }
+            cost = evaluate(&p, key, H, Hd, g, &used);
             if (!(drop > tol * cost) ||
-                !(drop * (flowcal_real)(used > 0 ? used : 1u) > FLOWCAL_R(1e-4) * cost)) {
+                !(drop * un > FLOWCAL_R(1e-4) * cost)) {
                 it++;
                 break;
             }
@@ -548,8 +569,8 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
          * single precision (nine clean samples) rounds H's weakest direction away,
          * and the ridge bounds its variance by s^2 / (64 eps H_ii), still tiny when
          * the residuals are, and huge when they are noise. */
-        int ok = cholesky(H, model, FLOWCAL_R(0), L) ||
-                 cholesky(H, model, FLOWCAL_R(64) * FLOWCAL_EPS, L);
+        int ok = cholesky(H, Hd, model, FLOWCAL_R(0), L) ||
+                 cholesky(H, Hd, model, FLOWCAL_R(64) * FLOWCAL_EPS, L);
         covariance(ok ? L : NULL, model, s2, key, cov, G);
         for (j = 0; j < 7; j++) {
             /* f, fdot, omega and the two tangent angles of v, each a function of the
