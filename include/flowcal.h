@@ -231,8 +231,9 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
 
 /*
  * Estimates pi(C, W), the key parameters and (optionally) the structure from n flow
- * samples: normalise -> LMedS over seven-point samples with local optimisation (if
- * opt->robust) -> J1 and IRLS on the inliers (eq. 13 enforced) -> calibrate in closed
+ * samples: normalise -> LMedS over seven-point samples with local optimisation, on at
+ * most 256 of the samples, then the inliers among all n (if opt->robust) -> J1 and IRLS
+ * on the inliers (eq. 13 enforced) -> calibrate in closed
  * form (eqs. 15-17) -> refine (f, fdot, omega, v) by Levenberg-Marquardt with Tukey's
  * loss over all samples, from the robust fit and from the plain fit on all samples,
  * the lower cost winning (if opt->refine) -> choose the sign of v that puts the scene

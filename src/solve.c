@@ -2,24 +2,27 @@
  * solve.c - the pipeline: checks, workspace, and the stages in order. The cost of
  * each, in passes over the n samples (one pass = one Sampson distance per sample;
  * a normal-matrix or Levenberg-Marquardt pass costs about 2.5 and 4 of them), and in
- * x86 instructions at n = 200 / 1000 (25% outliers, mean of seeds 1..7,
- * bench/run.sh, at 095daf4):
+ * x86 instructions at n = 200 / 1000 (25% outliers, mean of seeds 1..7, one robust
+ * solve each: bench/run.sh's callgrind step):
  *
  *   1. normalise (all samples)                          2 passes + a select
- *   2. LMedS over seven-point samples (lmeds.c): each   3.7 M / 15.8 M
- *      candidate scored with a preemptive and an exact early exit (a bad one costs
- *      32 distances); local optimisation, 2 rounds per new best and to convergence on
- *      the final best (2.9 M / 14.0 M of it: the largest cost left); inlier mask
+ *   2. LMedS over seven-point samples (lmeds.c), on at  3.8 M / 4.0 M
+ *      most 256 samples of a scattered walk: each candidate scored with a preemptive
+ *      and an exact early exit (a bad one costs 32 distances); local optimisation,
+ *      2 rounds per new best and to convergence on the final best (3.0 M of it); then
+ *      the band's sigma and the inlier mask over all n (2 passes)
  *   3. consensus test; normalise again on the inliers   1 pass
  *   4. J1 + 3 IRLS steps on the inliers, and the same    1.8 M / 6.6 M
  *      on all samples for the second start (irls.c)
  *   5. closed form of §5, or the focal grid (25 passes)  0.9 M / 4.5 M
- *   6. Tukey Levenberg-Marquardt over all samples from   2.2 M / 26.7 M
- *      both starts, the lower cost wins; the mask at inlier_k sigma; the normal
- *      equations on the mask for the standard deviations (refine.c)
+ *   6. Tukey Levenberg-Marquardt over all samples from   1.5 M / 13.2 M
+ *      the robust start and (5 iterations, more only if it is winning) the plain
+ *      one, in epipole coordinates, Newton's Hessian near the minimum; the mask at
+ *      inlier_k sigma; the normal equations on the mask for the standard deviations
+ *      (refine.c)
  *   7. reconstruct: depths and the sign of v (§6)        1 pass
  *
- * Total 8.6 M / 54 M (23.6 M / 114.5 M for the same seeds at cbff415).
+ * Total 8.0 M / 28.8 M (23.6 M / 114.5 M for the same seeds at cbff415).
  */
 #include "flowcal_internal.h"
 
