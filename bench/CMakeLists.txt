@@ -3,7 +3,7 @@
 # the synthetic scenes of ../tests/scene.c, and:
 #   flowcal_bench      timings (stages, full solve, 9x9 eigen-solvers: Jacobi, Eigen,
 #                      LAPACKE) and --callgrind-one for an instruction count
-#   libflowcal_peers   shared library of the same sources, for tools/peers/peers.py
+# (tools/peers/peers.py calls the Python package, tools/python, not this project.)
 cmake_minimum_required(VERSION 3.16)
 project(flowcal_bench LANGUAGES C CXX)
 
@@ -53,14 +53,6 @@ endif()
 # Eigen: no runtime asserts, no heap for fixed-size 9x9.
 set_source_files_properties(eigen_shim.cpp PROPERTIES COMPILE_DEFINITIONS
                             "EIGEN_NO_DEBUG;EIGEN_DONT_PARALLELIZE")
-
-# Same sources as a shared library for ctypes (tools/peers/peers.py).
-add_library(flowcal_peers SHARED ${FL_SOURCES} peers_shim.c ${FL_ROOT}/tests/scene.c)
-target_compile_definitions(flowcal_peers PUBLIC ${FL_REAL_DEF})
-target_include_directories(flowcal_peers PUBLIC ${FL_ROOT}/include ${FL_ROOT}/src
-                           ${FL_ROOT}/tests)
-set_target_properties(flowcal_peers PROPERTIES C_STANDARD 99 C_VISIBILITY_PRESET default)
-target_link_libraries(flowcal_peers PUBLIC m)
 
 # Experiment: the same bench with Eigen's 9x9 solver behind flowcal_eigen9() (the
 # pipeline's eigen-solves), to measure what Jacobi costs the full solve.

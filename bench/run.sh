@@ -2,8 +2,9 @@
 # bench/run.sh - everything behind BENCHMARKS.md, from the repository root:
 #   sh bench/run.sh [OUTDIR]        (default OUTDIR = build-bench/results)
 # Needs: cmake, a C and C++ compiler, Eigen 3 headers, LAPACKE, valgrind; for the
-# peers part a Python venv with tools/peers/requirements.txt (PEERS_PY, default
-# /tmp/peers-venv/bin/python; skipped when missing). RUN_ICOUNT=1 adds the peers'
+# peers part a Python venv with tools/peers/requirements.txt and the flowcal package
+# (pip install ./tools/python; PEERS_PY, default /tmp/peers-venv/bin/python; skipped
+# when missing). RUN_ICOUNT=1 adds the peers'
 # instruction counts (tools/peers/icount.sh, about 10 minutes).
 set -eu
 OUT=${1:-build-bench/results}
@@ -30,9 +31,6 @@ done
 callgrind_annotate --inclusive=yes "$OUT/callgrind.200.4.out" > "$OUT/callgrind.200.4.txt"
 if [ -x "$PY" ]; then
   "$PY" tools/peers/peers.py --trials 100 > "$OUT/peers.md"
-  if [ -x build/tools/flowcal ]; then
-    "$PY" tools/peers/peers.py --cli build/tools/flowcal > "$OUT/peers_cli_check.txt"
-  fi
   # about 10 minutes: valgrind over whole Python processes
   if [ "${RUN_ICOUNT:-0}" = 1 ]; then
     PEERS_PY="$PY" sh tools/peers/icount.sh 2 4 6 > "$OUT/icount.md"

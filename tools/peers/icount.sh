@@ -4,8 +4,9 @@
 #   Ir(one call) = (Ir of a python process making 4 calls - Ir with 1 call) / 3
 # so interpreter start-up, imports, data synthesis and first-call set-up cancel out.
 # Usage (repository root): sh tools/peers/icount.sh [SEEDS...]   (default: 2 4)
-# PEERS_LIB the library (default: peers.py's build-bench/libflowcal_peers.so).
-# PEERS_PY selects the interpreter (default /tmp/peers-venv/bin/python); METHODS the
+# PEERS_PY selects the interpreter (default /tmp/peers-venv/bin/python; it needs
+# tools/peers/requirements.txt and the flowcal package, pip install ./tools/python;
+# flowcal's Ir include the package's Python-side checks); METHODS the
 # method indices (default "0 2 3 4 5": flowcal, PoseLib default, PoseLib 20..100,
 # OpenCV LMedS, OpenCV MAGSAC; 6 and 7 are flowcal's fixed-focal model and refine = 0);
 # SCENARIO the peers.py scenario index (default 3; issue 9's are 7..14).
@@ -16,7 +17,7 @@ TMP=${TMPDIR:-/tmp}/flowcal-icount.$$
 mkdir -p "$TMP"
 ir() { # method seed reps -> Ir
   valgrind --tool=callgrind --callgrind-out-file="$TMP/cg.out" \
-    "$PY" tools/peers/peers.py ${PEERS_LIB:+--lib "$PEERS_LIB"} --icount "$1" \
+    "$PY" tools/peers/peers.py --icount "$1" \
     --scenarios "${SCENARIO:-3}" --seed "$2" --reps "$3" > "$TMP/log" 2>&1
   sed -n 's/.*Collected : \([0-9]*\).*/\1/p' "$TMP/log"
 }

@@ -2,9 +2,11 @@
 """peers.py - flowcal against two-view focal-length estimators, same data (issues 7, 9).
 
 Scenes: the parameters (f, fdot, principal point, omega, v) are those of tests/scene.c's
-scene_random(seed, 400, 1500, 4), read through libflowcal_peers.so (bench/); issue 9's
-scenarios draw the median flow (scene_random's flow_px) per scene uniformly in 2..5 px
-per frame from a generator seeded by the seed alone. Points are
+scene_random(seed, 400, 1500, 4), computed by scene_random() below: the same splitmix64
+draws and the same arithmetic in the same order, so every parameter is bit-identical to
+the C benches' (tools/peers/test_peers.py holds values from the C function);
+issue 9's scenarios draw the median flow (scene_random's flow_px) per scene uniformly in
+2..5 px per frame from a generator seeded by the seed alone. Points are
 drawn here (uniform pixel in 640x480, depth uniform in [2, 6]) and both views are
 synthesised exactly from the true motion at t = -dt/2 and +dt/2 (dt = 1 frame unless a
 scenario says otherwise): in the OpenCV camera frame a static point moves as
@@ -15,12 +17,12 @@ outlier_speed * (0.5 .. 1.5) * dt px (outlier_speed = 4 flow_px: 16 px/frame, as
 scene.c, where flow_px = 4).
 
 Methods, all on the same noisy correspondences:
-  flowcal          flowcal_solve (robust default options) on the midpoints and the
-                   differences / dt, noise_ratio = 2 (sd of (p2-p1)/dt over sd of
-                   (p1+p2)/2 for dt = 1), through ctypes (libflowcal_peers.so); also
-                   robust = 0, and (issue 9) opt.model = FLOWCAL_MODEL_FIXED_FOCAL
-                   (fdot = 0, what the peers assume) and opt.refine = 0 (the closed
-                   form of §5 without Levenberg-Marquardt, the behaviour before issue 9).
+  flowcal          flowcal.solve (the Python package, tools/python: robust default
+                   options) on the midpoints and the differences / dt, noise_ratio = 2
+                   (sd of (p2-p1)/dt over sd of (p1+p2)/2 for dt = 1); also
+                   robust=False, and (issue 9) model='fixed_focal' (fdot = 0, what the
+                   peers assume) and refine=False (the closed form of section 5 without
+                   Levenberg-Marquardt, the behaviour before issue 9).
                    Any status but ok (focal_undetermined included) is a failure.
   poselib          estimate_shared_focal_relative_pose (6-point shared focal, LO-RANSAC
                    + bundle), default RANSAC options, and with min/max iterations 20/100
@@ -32,90 +34,90 @@ Peers assume one focal length for both views; only the 'zoom' scenarios have fdo
 Every method of a run sees the same flows (seed s of scenario i: numpy generator
 s * 1000 + i). Time is the wall time of one Python call, binding overhead included.
 
-Usage (after cmake -S bench -B build-bench && cmake --build build-bench):
-  python3 tools/peers/peers.py [--lib build-bench/libflowcal_peers.so] [--trials 100]
-                               [--scenarios 0,3] [--skip-slow]    markdown on stdout
+Usage (after pip install ./tools/python and -r tools/peers/requirements.txt):
+  python3 tools/peers/peers.py [--trials 100] [--scenarios 0,3]   markdown on stdout
+                               [--skip-slow]
                                [--methods 0,2,6] [--csv FILE]     subset; per-scene rows
   python3 tools/peers/peers.py --issue9 --trials 500 --csv FILE   issue 9's scenarios
-  python3 tools/peers/peers.py --cli build/tools/flowcal         ctypes vs the CLI
   python3 tools/peers/peers.py --icount M --scenarios S --seed K --reps R
                                (for tools/peers/icount.sh under valgrind)
 """
 import argparse
-import ctypes
 import math
-import os
 import sys
 import time
 
 import collections
 
 import numpy as np
-import cv2
-import poselib
 
-cv2.setNumThreads(1)  # one thread, like flowcal and PoseLib
-
-STATUS_NAMES = {0: 'ok', -3: 'too_few_points', -5: 'degenerate_data',
-                -6: 'no_translation', -7: 'no_forward_motion', -8: 'no_lateral_motion',
-                -9: 'degenerate_rotation', -10: 'no_real_focal', -11: 'no_convergence',
-                -12: 'too_few_inliers', -13: 'no_depth', -14: 'no_consensus', -15: 'inconsistent', -16: 'focal_undetermined'}
 flowcal_status_count = collections.defaultdict(collections.Counter)  # per method
 flowcal_last = {}  # per method: status, f_sigma of the last call (for --csv)
 
 
-# ---------------------------------------------------------------------------- flowcal
+def import_flowcal():
+    """The flowcal package, or an exit that says how to install it."""
+    try:
+        import flowcal
+    except ImportError as e:
+        sys.exit("peers.py: the flowcal Python package is not installed (%s).\n"
+                 "From the repository root: pip install ./tools/python" % e)
+    return flowcal
 
-class Flowcal:
-    def __init__(self, path):
-        self.lib = ctypes.CDLL(path)
-        L = self.lib
-        L.flowcal_peers_workspace.restype = ctypes.c_size_t
-        L.flowcal_peers_workspace.argtypes = [ctypes.c_size_t]
-        L.flowcal_peers_real_size.restype = ctypes.c_size_t
-        L.flowcal_peers_solve.restype = ctypes.c_int
-        L.flowcal_peers_solve.argtypes = [
-            ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double, ctypes.c_double,
-            ctypes.c_double, ctypes.c_int, ctypes.c_void_p, ctypes.c_size_t,
-            ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_uint)]
-        L.flowcal_peers_solve_model.restype = ctypes.c_int
-        L.flowcal_peers_solve_model.argtypes = [
-            ctypes.c_void_p, ctypes.c_size_t, ctypes.c_double, ctypes.c_double,
-            ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_double,
-            ctypes.c_void_p, ctypes.c_size_t, ctypes.POINTER(ctypes.c_double),
-            ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_uint)]
-        L.flowcal_peers_scene.restype = None
-        L.flowcal_peers_scene.argtypes = [ctypes.c_ulonglong, ctypes.c_double,
-                                          ctypes.c_double, ctypes.c_double,
-                                          ctypes.POINTER(ctypes.c_double)]
-        rs = L.flowcal_peers_real_size()
-        self.dtype = np.float64 if rs == 8 else np.float32
-        self.out = (ctypes.c_double * 8)()
-        self.sd = (ctypes.c_double * 6)()
-        self.info = (ctypes.c_uint * 4)()
-        self.work = None
-        self.work_n = -1
 
-    def scene(self, seed, flow_px=4.0):
-        p = (ctypes.c_double * 15)()
-        self.lib.flowcal_peers_scene(seed, 400.0, 1500.0, flow_px, p)
-        return dict(f=p[0], fdot=p[1], cx=p[2], cy=p[3], omega=np.array(p[4:7]),
-                    v=np.array(p[7:10]), width=p[10], height=p[11], zmin=p[12],
-                    zmax=p[13], outlier_speed=p[14])
+# ---------------------------------------------------------------------------- tests/scene.c
 
-    def solve(self, xyuv, cx, cy, noise_ratio, robust=1, model=0, refine=1, focal=0.0):
-        """status, f (nan unless ok); self.sd[0] is f_sigma after an ok solve."""
-        n = xyuv.shape[0]
-        if n != self.work_n:
-            size = self.lib.flowcal_peers_workspace(n)
-            self.work = ctypes.create_string_buffer(size)
-            self.work_n = n
-        a = np.ascontiguousarray(xyuv, dtype=self.dtype)
-        st = self.lib.flowcal_peers_solve_model(a.ctypes.data, n, cx, cy, noise_ratio,
-                                                robust, model, refine, focal, self.work,
-                                                ctypes.sizeof(self.work), self.out,
-                                                self.sd, self.info)
-        return st, (self.out[0] if st == 0 else float('nan'))
+MASK64 = (1 << 64) - 1
+
+
+class SceneRng:
+    """tests/scene.c's splitmix64 stream: scene_uniform() and scene_normal()."""
+
+    def __init__(self, state):
+        self.x = state & MASK64
+
+    def uniform(self):
+        self.x = (self.x + 0x9E3779B97F4A7C15) & MASK64
+        z = self.x
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+        z ^= z >> 31
+        return float(z >> 11) * (1.0 / 9007199254740992.0)
+
+    def normal(self):
+        u1, u2 = self.uniform(), self.uniform()
+        if u1 < 1e-300:
+            u1 = 1e-300
+        return math.sqrt(-2.0 * math.log(u1)) * math.cos(6.283185307179586 * u2)
+
+
+def scene_random(seed, fmin=400.0, fmax=1500.0, flow_px=4.0):
+    """tests/scene.c's scene_random(): the same draws in the same order and the same
+    double arithmetic (math.sqrt, log, cos, sin are the C library's), so the parameters
+    are bit-identical to the C benches' scenes (checked by tools/peers/test_peers.py).
+    A change to scene_random() in C must be made here too."""
+    st = SceneRng(seed * 0x2545F4914F6CDD1D + 7)
+    f = fmin + (fmax - fmin) * st.uniform()
+    fdot = (-0.01 if st.uniform() < 0.5 else 0.01) * f
+    # principal point away from the image centre by 20..60 px
+    cx = 320 + (-1 if st.uniform() < 0.5 else 1) * (20 + 40 * st.uniform())
+    cy = 240 + (-1 if st.uniform() < 0.5 else 1) * (20 + 40 * st.uniform())
+    # translation: forward component plus a lateral one of 30..100% of it
+    lat = 0.3 + 0.7 * st.uniform()
+    ang = 6.283185307179586 * st.uniform()
+    t = [lat * math.cos(ang), lat * math.sin(ang), -1.0 if st.uniform() < 0.5 else 1.0]
+    while True:  # unit_random()
+        w = [st.normal(), st.normal(), st.normal()]
+        n = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        if n >= 1e-3:
+            break
+    w = [w[0] / n, w[1] / n, w[2] / n]
+    # speeds such that rotation and translation contribute comparable flow
+    speed = flow_px * 4.0 / (f * math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]) * 0.8)
+    ang = 0.5 * flow_px / f
+    return dict(f=f, fdot=fdot, cx=cx, cy=cy, omega=np.array([ang * x for x in w]),
+                v=np.array([speed * x for x in t]), width=640.0, height=480.0, zmin=2.0,
+                zmax=6.0, outlier_speed=4 * flow_px)
 
 
 # ---------------------------------------------------------------------------- scenes
@@ -166,6 +168,14 @@ def views(sc, n, sigma, out_frac, dt, rng, fdot=None):
 
 # ---------------------------------------------------------------------------- methods
 
+def import_peers():
+    """OpenCV and PoseLib (tools/peers/requirements.txt), on one thread like flowcal."""
+    global cv2, poselib
+    import cv2
+    import poselib
+    cv2.setNumThreads(1)
+
+
 def bougnoux(F, cx, cy):
     c1, c2 = poselib.focals_from_fundamental(F, np.array([cx, cy]), np.array([cx, cy]))
     f1, f2 = c1.focal(), c2.focal()
@@ -190,25 +200,24 @@ def run_cv(p1, p2, cx, cy, method):
     return bougnoux(F, cx, cy)
 
 
-def make_methods(fc, noise_ratio_of_dt):
+def make_methods(noise_ratio_of_dt):
+    fc = import_flowcal()
     fast = {'min_iterations': 20, 'max_iterations': 100}
 
     def flowcal(name, **kw):
         def m(p1, p2, sc, dt):
-            mid = 0.5 * (p1 + p2)
-            vel = (p2 - p1) / dt
-            st, f = fc.solve(np.hstack([mid, vel]), sc['cx'], sc['cy'],
-                             noise_ratio_of_dt(dt), **kw)
-            flowcal_status_count[name][STATUS_NAMES.get(st, str(st))] += 1
-            flowcal_last[name] = (STATUS_NAMES.get(st, str(st)),
-                                  fc.sd[0] if st == 0 else float('nan'))
-            return f
+            res = fc.solve(0.5 * (p1 + p2), (p2 - p1) / dt, (sc['cx'], sc['cy']),
+                           noise_ratio=noise_ratio_of_dt(dt), **kw)
+            st = res.status.name.lower()
+            flowcal_status_count[name][st] += 1
+            flowcal_last[name] = (st, res.f_sigma)
+            return res.f
         return (name, m)
 
     # indices 0..5 are issue 7's (tools/peers/icount.sh uses them); issue 9 appends
     return [
         flowcal('flowcal (robust)'),
-        flowcal('flowcal (robust=0)', robust=0),
+        flowcal('flowcal (robust=0)', robust=False),
         ('poselib shared-focal (default RANSAC)',
          lambda p1, p2, sc, dt: run_poselib(p1, p2, sc['cx'], sc['cy'], {})),
         ('poselib shared-focal (iterations 20..100)',
@@ -217,8 +226,8 @@ def make_methods(fc, noise_ratio_of_dt):
          lambda p1, p2, sc, dt: run_cv(p1, p2, sc['cx'], sc['cy'], 'lmeds')),
         ('OpenCV USAC_MAGSAC + Bougnoux',
          lambda p1, p2, sc, dt: run_cv(p1, p2, sc['cx'], sc['cy'], 'magsac')),
-        flowcal('flowcal (robust, model = fixed focal)', model=1),
-        flowcal('flowcal (robust, refine = 0)', refine=0),
+        flowcal('flowcal (robust, model = fixed focal)', model='fixed_focal'),
+        flowcal('flowcal (robust, refine = 0)', refine=False),
     ]
 
 
@@ -253,19 +262,16 @@ def scenario(si):
     return row[:6] + ((row[6] if len(row) > 6 else 4.0),)
 
 
-def scene_of(fc, seed, flow):
+def scene_of(seed, flow):
     """The scene of a seed; a (lo, hi) flow is drawn from a generator of the seed alone,
     so every method and every scenario sees the same scene for the same seed."""
     if isinstance(flow, tuple):
         flow = flow[0] + (flow[1] - flow[0]) * np.random.default_rng(seed).random()
-    return fc.scene(seed, flow)
+    return scene_random(seed, 400.0, 1500.0, flow)
 
 
 def main():
-    here = os.path.dirname(os.path.abspath(__file__))
     ap = argparse.ArgumentParser()
-    ap.add_argument('--lib', default=os.path.join(here, '..', '..', 'build-bench',
-                                                  'libflowcal_peers.so'))
     ap.add_argument('--trials', type=int, default=100)
     ap.add_argument('--scenarios', default='all',
                     help='comma list of indices (all: issue 7\'s, 0..6)')
@@ -283,50 +289,15 @@ def main():
                          '--scenarios (one index) and seed --seed, printing nothing: '
                          'for valgrind instruction counts (see BENCHMARKS.md)')
     ap.add_argument('--reps', type=int, default=1)
-    ap.add_argument('--cli', default='',
-                    help='path of the flowcal CLI (build/tools/flowcal): cross-check '
-                         'ctypes against `flowcal solve` on seeds 1..5 of each scenario')
     ap.add_argument('--seed', type=int, default=1)
     args = ap.parse_args()
-    fc = Flowcal(args.lib)
+    import_peers()
     # noise_ratio = sd(velocity) / sd(position) = (sqrt2 sigma / dt) / (sigma / sqrt2)
-    methods = make_methods(fc, lambda dt: 2.0 / dt)
-    if args.cli:
-        import json
-        import subprocess
-        import tempfile
-        worst = 0.0
-        for si in range(len(SCENARIOS)):
-            name, n, sigma, out_frac, zoom, dt, flow = scenario(si)
-            for seed in range(1, 6):
-                sc = scene_of(fc, seed, flow)
-                rng = np.random.default_rng(seed * 1000 + si)
-                p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=zoom * sc['f'])
-                xyuv = np.hstack([0.5 * (p1 + p2), (p2 - p1) / dt])
-                st, f = fc.solve(xyuv, sc['cx'], sc['cy'], 2.0 / dt)
-                with tempfile.NamedTemporaryFile('w', suffix='.csv', delete=False) as fp:
-                    fp.write('x,y,u,v\n')
-                    for r in xyuv:
-                        fp.write('%.17g,%.17g,%.17g,%.17g\n' % tuple(r))
-                out = subprocess.run([args.cli, 'solve', '--pp', '%.17g,%.17g'
-                                      % (sc['cx'], sc['cy']), '--noise-ratio',
-                                      '%.17g' % (2.0 / dt), fp.name],
-                                     capture_output=True, text=True).stdout
-                os.unlink(fp.name)
-                j = json.loads(out)
-                fcli = j['f'] if j['f'] is not None else float('nan')
-                same = (np.isnan(f) and np.isnan(fcli)) or abs(f - fcli) <= 1e-9 * abs(f)
-                if not same:
-                    print('MISMATCH scenario %d seed %d: ctypes %r cli %r (%s)'
-                          % (si, seed, f, fcli, j['status']))
-                elif np.isfinite(f):
-                    worst = max(worst, abs(f - fcli) / abs(f))
-        print('ctypes vs CLI: done, worst relative difference %.1e' % worst)
-        return
+    methods = make_methods(lambda dt: 2.0 / dt)
     if args.icount >= 0:
         si = int(args.scenarios)
         name, n, sigma, out_frac, zoom, dt, flow = scenario(si)
-        sc = scene_of(fc, args.seed, flow)
+        sc = scene_of(args.seed, flow)
         rng = np.random.default_rng(args.seed * 1000 + si)
         p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=zoom * sc['f'])
         mname, fn = methods[args.icount]
@@ -351,7 +322,7 @@ def main():
         rows = {m[0]: ([], []) for m in methods}
         flowcal_status_count.clear()
         for seed in range(1, args.trials + 1):
-            sc = scene_of(fc, seed, flow)
+            sc = scene_of(seed, flow)
             fdot = zoom * sc['f']
             rng = np.random.default_rng(seed * 1000 + si)
             p1, p2, _ = views(sc, n, sigma, out_frac, dt, rng, fdot=fdot)
