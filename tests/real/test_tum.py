@@ -1,11 +1,12 @@
 """flowcal on real frames: TUM RGB-D fr1/desk (9 frames in ../shared/data/tum-fr1-desk).
 
-Run:  python3 -m pytest tests/real -q        (needs tools/flow/requirements.txt installed)
+Run:  python3 -m pytest tests/real -q   (needs tools/flow/requirements.txt and the flowcal
+                                        package: pip install ./tools/python)
 
 Skipped when the data folder ($FLOWCAL_TUM_DATA, default ../shared/data/tum-fr1-desk
-beside the repository) is absent, or when OpenCV / numpy are not installed. The flowcal
-binary is $FLOWCAL_BIN, else it is built from this tree with CMake into
-build-tum/cli in the repository ($FLOWCAL_TUM_BUILD). Takes ~5 s (plus ~10 s for a fresh build).
+beside the repository) is absent, or when OpenCV, numpy or the flowcal package are not
+installed. The package is a snapshot of src/ when it was installed: install it again
+after changing the library. Takes ~5 s.
 
 The pipeline (tools/flow/run_tum.evaluate) runs twice: on the plain flow ("plain") and on
 the flow referred to the mid-row instant of a 20 ms rolling shutter ("rs"), each solved
@@ -15,8 +16,8 @@ every frame k and step s (s = 1, 2, 3 where possible):
   * the ground truth's conventions: the flow predicted from the true motion and the
     Kinect depth matches the tracked flow, and flipping the sign of omega or v does not;
   * every solve reports a known status, estimates (and f_sigma > 0) exactly when it is
-    ok, exit code 0 exactly for ok (frames the library cannot handle are reported, not
-    answered); the failures are of the kinds recorded (FAIL_STATUSES);
+    ok (frames the library cannot handle are reported, not answered); the failures are
+    of the kinds recorded (FAIL_STATUSES);
   * per frame, for the deterministic plain fit (--no-robust, both flows): the errors
     against the truth stay within the bounds recorded from the measured run of
     2026-12-14 (flowcal dc3bf1e) with a margin: |f err| <= max(1.5 e, e + 0.05),
@@ -28,7 +29,7 @@ every frame k and step s (s = 1, 2, 3 where possible):
   * the issue-6 acceptance, median |f err| <= 10% where the library reports ok, with the
     library's defaults and with --fixed-focal on both flows (measured 9.2% / 8.3% plain,
     5.5% / 3.3% RS-corrected; the default's 9.2% holds for seed 1 only, D4);
-  * `flowcal fuse` (the library's flowcal_fusion_add()) over one flow field per frame:
+  * flowcal.Fusion (the library's flowcal_fusion_add()) over one flow field per frame:
     a frame is skipped exactly when its solve failed; the fused f within the recorded
     bound |f err| <= max(1.5 e, e + 0.03); issue 9's target (within 3%) where it was met:
     RS-corrected flow with default, --fixed-focal and --no-robust (not on the plain flow).
@@ -37,7 +38,6 @@ prints the new tables.
 """
 
 import os
-import subprocess
 import sys
 
 import pytest
@@ -51,6 +51,7 @@ if not os.path.isfile(os.path.join(DATA, "groundtruth.txt")):
     pytest.skip(f"TUM data not present at {DATA}", allow_module_level=True)
 np = pytest.importorskip("numpy", reason="pip install -r tools/flow/requirements.txt")
 pytest.importorskip("cv2", reason="pip install -r tools/flow/requirements.txt")
+pytest.importorskip("flowcal", reason="pip install ./tools/python")
 
 import run_tum  # noqa: E402
 
@@ -120,7 +121,7 @@ ACCEPT_MEDIAN_F = 0.10      # issue 6 acceptance, met on the RS-corrected flow
 
 def _evaluate(work, rs):
     configs = {c: run_tum.CONFIGS[c] for c in CONFIGS}
-    return run_tum.evaluate(DATA, run_tum.DEFAULT_CALIB, None, work, run_tum.STEPS,
+    return run_tum.evaluate(DATA, run_tum.DEFAULT_CALIB, work, run_tum.STEPS,
                             configs=configs, progress=False, rs_readout=rs)
 
 
@@ -175,8 +176,7 @@ def test_truth_conventions(res):
 @pytest.mark.parametrize("tag", ["plain", "rs"])
 @pytest.mark.parametrize("config", CONFIGS)
 def test_status_reported(runs, tag, config):
-    """Every frame gets a status; estimates exactly when it is ok; exit 0 exactly for ok
-    (run_tum.solve raises when the exit code and the status disagree)."""
+    """Every frame gets a status; estimates exactly when it is ok."""
     for r in runs[tag]["rows"]:
         o = r["solves"][config]
         assert o["status"] in STATUSES, o
@@ -192,11 +192,6 @@ def test_status_reported(runs, tag, config):
             assert o["f"] is None and o["omega"] is None and o["v_dir"] is None, o
             assert o["f_sigma"] is None, o
             assert o["status"] in FAIL_STATUSES, (r["k"], r["s"], o["status"])
-    failed = [r for r in runs[tag]["rows"] if r["solves"][config]["status"] != "ok"]
-    for r in failed[:1] + runs[tag]["rows"][:1]:
-        o = r["solves"][config]
-        p = subprocess.run(o["cmd"].split(), capture_output=True, text=True)
-        assert (p.returncode == 0) == (o["status"] == "ok"), (p.returncode, o["status"])
 
 
 def _bound(e, add, cap=None):
@@ -266,7 +261,7 @@ def fused(runs):
 
 @pytest.mark.parametrize("key", sorted(RECORDED_FUSION), ids="-".join)
 def test_fused_focal(fused, key):
-    """`flowcal fuse` over one flow field per frame: skips exactly the failed frames, and
+    """flowcal.Fusion over one flow field per frame: skips exactly the failed frames, and
     the fused f stays within the recorded bound; issue 9's 3% target where it was met."""
     e = fused[key]
     fu = e["fuse"]

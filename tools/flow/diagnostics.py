@@ -7,7 +7,7 @@
 3. rolling shutter: the truth-vs-measured flow residual when every image row is given its
    own time (readout time tr, row y at t + tr (y - h/2)/h) over a grid of (offset, tr),
    and the focal error with positions moved to the mid-row instant;
-4. seed stability of the robust solves (default, --fixed-focal): the same CSV solved
+4. seed stability of the robust solves (default, fixed-focal): the same flow solved
    with seeds 1..8, on the plain and the rolling-shutter corrected flow (seeds());
 5. the robust step's inlier choice against random subsets (subsets()).
 """
@@ -28,24 +28,16 @@ RS_READOUTS = (-0.015, 0.0, 0.005, 0.010, 0.015, 0.020, 0.025, 0.030)
 DIAG_CONFIGS = ("default", "no-robust", "fixed-focal")   # D1, D3
 
 
-def _solve_arrays(run_tum, flowcal, cal, xy, uv, extra, path):
-    np.savetxt(path, np.c_[xy, uv], delimiter=",", header="x,y,u,v", comments="", fmt="%.6f")
-    o = run_tum.solve(flowcal, path, cal, extra)
-    return o
-
-
 def _med(a):
     a = [x for x in a if x is not None and np.isfinite(x)]
     return float(np.median(a)) if a else None
 
 
-def run(res, run_tum, work):
+def run(res, run_tum):
     """Returns a dict of results (JSON-able) and fills nothing else."""
     seq, cal, rows = res["_seq"], res["_cal"], res["rows"]
-    flowcal = res["flowcal"]
     traj = T.Trajectory(os.path.join(res["data"], "groundtruth.txt"))
     rng = np.random.default_rng(20261213)
-    tmp = os.path.join(work, "diag.csv")
     out = {}
 
     # 1. noise sensitivity on the real geometry
@@ -64,7 +56,7 @@ def run(res, run_tum, work):
                                            np.array(r["omega_win"]), np.array(r["v_win"]))
                     for _ in range(REPS if sig > 0 else 1):
                         uv = uv0 + rng.normal(0, sig / r["dt_frame"], uv0.shape)
-                        o = _solve_arrays(run_tum, flowcal, cal, ff.xy[ok], uv, extra, tmp)
+                        o = run_tum.solve(ff.xy[ok], uv, cal, extra)
                         total += 1
                         if o["status"] == "ok":
                             fe.append(abs(o["f"] / cal.fx - 1))
@@ -145,7 +137,7 @@ def run(res, run_tum, work):
                     dly = tro * (ff.raw[:, 1] - h / 2) / h
                     xy = ff.xy - dly[:, None] * ff.uv
                     uv = ff.uv - dly[:, None] * ff.acc if mode == "full" else ff.uv
-                    o = _solve_arrays(run_tum, flowcal, cal, xy, uv, run_tum.CONFIGS[cfg], tmp)
+                    o = run_tum.solve(xy, uv, cal, run_tum.CONFIGS[cfg])
                     if o["status"] == "ok":
                         fe.setdefault(r["s"], []).append(abs(o["f"] / cal.fx - 1))
                     else:
@@ -159,8 +151,8 @@ def run(res, run_tum, work):
 
 
 def seeds(res, run_tum, configs=("default", "fixed-focal")):
-    """D4: each frame's CSV solved with --seed 1..8 (plus the configuration's flags)."""
-    cal, flowcal = res["_cal"], res["flowcal"]
+    """D4: each frame's flow solved with seed 1..8 (and the configuration's options)."""
+    cal = res["_cal"]
     out = {}
     for c in configs:
         if c not in run_tum.CONFIGS:
@@ -169,7 +161,7 @@ def seeds(res, run_tum, configs=("default", "fixed-focal")):
         for r in res["rows"]:
             fs, st = [], []
             for sd in SEEDS:
-                o = run_tum.solve(flowcal, r["csv"], cal, run_tum.CONFIGS[c] + ["--seed", str(sd)])
+                o = run_tum.solve(r["_ff"].xy, r["_ff"].uv, cal, {**run_tum.CONFIGS[c], "seed": sd})
                 st.append(o["status"])
                 fs.append(o["f"] if o["status"] == "ok" else None)
             good = [f for f in fs if f is not None]
@@ -197,7 +189,7 @@ def seed_summary(rows, f_true):
 def seeds_markdown(flows, f_true) -> str:
     """flows: list of (label, seeds() output)."""
     L = ["### D4. Seed stability of the robust solves\n",
-         "Each frame's CSV solved with `--seed 1..8`: how many seeds give ok, the range of f, "
+         "Each frame's flow solved with `seed=1..8`: how many seeds give ok, the range of f, "
          "and its spread (max − min) / f_true over the ok seeds; other statuses seen are listed. "
          "The last row per table: the median and the largest spread over the frames, and the "
          "frames whose status depends on the seed.\n"]
@@ -301,13 +293,12 @@ def markdown(d, f_true) -> str:
     return "\n".join(L)
 
 
-def subsets(res, run_tum, work, frac=0.85, reps=20):
+def subsets(res, run_tum, frac=0.85, reps=20):
     """D5: is the robust step's inlier set special? For each frame: the default solve,
     the plain fit on the default's inliers, and plain fits on random subsets of the same
     size fraction."""
-    cal, flowcal = res["_cal"], res["flowcal"]
+    cal = res["_cal"]
     rng = np.random.default_rng(7)
-    tmp = os.path.join(work, "subset.csv")
     out = []
     for r in res["rows"]:
         ff = r["_ff"]
@@ -315,13 +306,12 @@ def subsets(res, run_tum, work, frac=0.85, reps=20):
         d = r["solves"]["default"]
         e = {"k": r["k"], "s": r["s"], "default_status": d["status"],
              "default_f": d["f"], "default_inliers": d["n_inliers"], "n": len(X)}
-        # --no-refine too: the refinement re-marks the inliers after its fit, with or
-        # without --no-reclassify; only without it are these LMedS's own
-        o = run_tum.solve(flowcal, r["csv"], cal, ["--no-reclassify", "--no-refine"], None,
-                          os.path.join(work, "inl_noreclass.csv"))
+        # refine=False too: the refinement re-marks the inliers after its fit, with or
+        # without reclassify=False; only without it are these LMedS's own
+        o = run_tum.solve(ff.xy, ff.uv, cal, {"reclassify": False, "refine": False})
         if o["status"] == "ok":
-            inl = np.loadtxt(os.path.join(work, "inl_noreclass.csv"), skiprows=1).astype(bool)
-            p = _solve_arrays(run_tum, flowcal, cal, X[inl, :2], X[inl, 2:], ["--no-robust"], tmp)
+            inl = o["_inliers"]
+            p = run_tum.solve(X[inl, :2], X[inl, 2:], cal, {"robust": False})
             e["lmeds_inliers_fit_f"] = p["f"] if p["status"] == "ok" else p["status"]
         else:
             e["lmeds_inliers_fit_f"] = f"(no inliers written: {o['status']})"
@@ -329,7 +319,7 @@ def subsets(res, run_tum, work, frac=0.85, reps=20):
         fs = []
         for _ in range(reps):
             idx = rng.choice(len(X), m, replace=False)
-            p = _solve_arrays(run_tum, flowcal, cal, X[idx, :2], X[idx, 2:], ["--no-robust"], tmp)
+            p = run_tum.solve(X[idx, :2], X[idx, 2:], cal, {"robust": False})
             fs.append(p["f"] if p["status"] == "ok" else np.nan)
         fs = np.array(fs)
         e["random_ok"] = int(np.isfinite(fs).sum())
@@ -342,8 +332,8 @@ def subsets(res, run_tum, work, frac=0.85, reps=20):
 
 def subsets_markdown(rows, f_true, label) -> str:
     L = [f"### D5. The robust step's inlier choice ({label})\n",
-         "Per frame: the default (robust) solve; a plain fit (`--no-robust`) on exactly the "
-         "inliers LMedS picked (`--no-reclassify --no-refine`); plain fits on 20 random subsets of 85% of "
+         "Per frame: the default (robust) solve; a plain fit (`robust=False`) on exactly the "
+         "inliers LMedS picked (`reclassify=False, refine=False`); plain fits on 20 random subsets of 85% of "
          "the points (median and interquartile range of f). f_true = "
          f"{f_true:.1f} px.\n",
          "| k | s | n | default: status, f (inliers) | plain fit on LMedS inliers: f | random 85% subsets: ok, median f, IQR |",

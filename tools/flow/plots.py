@@ -19,12 +19,6 @@ def _undistorted_gray(seq, cal, k):
     return cv2.undistort(img, cal.K, cal.dist, None, cal.P)
 
 
-def _read_csv(path):
-    if not path or not os.path.isfile(path):
-        return None
-    return np.genfromtxt(path, delimiter=",", names=True)
-
-
 def _flow_panel(ax, res, row, title=True, config=None):
     seq, cal = res["_seq"], res["_cal"]
     ff = row["_ff"]
@@ -33,9 +27,7 @@ def _flow_panel(ax, res, row, title=True, config=None):
     d = ff.uv * row["dt_frame"] * ARROW_GAIN
     inl = None
     if o["status"] == "ok":
-        a = _read_csv(o.get("inliers_csv"))
-        if a is not None:
-            inl = np.atleast_1d(a["inlier"]).astype(bool)
+        inl = o.get("_inliers")
     if inl is None:
         ax.quiver(ff.xy[:, 0], ff.xy[:, 1], d[:, 0], d[:, 1], color="yellow", angles="xy",
                   scale_units="xy", scale=1, width=0.003, label="flow (solve failed)")
@@ -87,16 +79,15 @@ def flow_grid(res, s, path):
 
 
 def points_figure(res, row, path, config=None, label=""):
-    """Reconstructed points (flowcal --points, scaled to metres by the median ratio
+    """Reconstructed points (the solve's points, scaled to metres by the median ratio
     to the Kinect depth) from three viewpoints, with the Kinect points for reference."""
     cal = res["_cal"]
     config = config or res["primary"]
     o = row["solves"][config]
-    P = _read_csv(o.get("points_csv"))
-    if o["status"] != "ok" or P is None:
+    if o["status"] != "ok" or o.get("_points") is None:
         return False
-    X = np.c_[P["X"], P["Y"], P["Z"]]
-    inl = P["inlier"].astype(bool)
+    X = o["_points"]
+    inl = o["_inliers"]
     Zk = row["_depth"]
     ff = row["_ff"]
     good = inl & np.isfinite(Zk) & (X[:, 2] > 0)

@@ -3,11 +3,11 @@
 
 The measuring instrument for issue 14: run it after every change to the library.
 
-    python3 tools/flow/realbench.py                          # build, run, print the tables
+    python3 tools/flow/realbench.py                          # run, print the tables
     python3 tools/flow/realbench.py --json new.json          # ... and write every number
     python3 tools/flow/realbench.py --compare tools/flow/realbench_baseline.json
     python3 tools/flow/realbench.py --compare old.json --new new.json   # no run, two files
-    python3 tools/flow/realbench.py --flowcal path/to/flowcal --groups tum,oxford
+    python3 tools/flow/realbench.py --groups tum,oxford
 
 Groups (one table each; every method sees the SAME correspondences):
   tum          TUM RGB-D fr1/desk (../shared/data/tum-fr1-desk, or $FLOWCAL_TUM_DATA):
@@ -42,8 +42,10 @@ Groups (one table each; every method sees the SAME correspondences):
                (the right status is focal_undetermined or another refusal).
 
 Methods:
-  default      `flowcal solve --pp CX,CY FLOW.csv` (the library's defaults)
-  fixed-focal  the same with --fixed-focal
+  default      flowcal.solve(points, flows, (cx, cy)) (the Python package, tools/python;
+               the library's defaults) on the flow CSV's numbers: the same answer as
+               `flowcal solve --pp CX,CY FLOW.csv`
+  fixed-focal  the same with model='fixed_focal' (`--fixed-focal`)
   poselib      poselib.estimate_shared_focal_relative_pose on the two discrete views
                (TUM: frames k-s and k+s of the tracks; Oxford and synthetic: the two
                views), default RANSAC and bundle options, principal point known (as in
@@ -57,25 +59,25 @@ and PoseLib's |f err| and v angle. Per method: answered / total, median |f err| 
 answers, median over all flows (a failure counts as 100%), the share of answers within
 1 and 3 f_sigma of the truth, wrong-basin answers.
 
-The flows (CSV x,y,u,v for `flowcal solve`, and the two views x1,y1,x2,y2 for PoseLib)
+The flows (CSV x,y,u,v, as `flowcal solve` reads them, and the two views x1,y1,x2,y2 for PoseLib)
 and their truth are cached in --cache (default build-realbench/ in the repository,
 ignored by git); the cache is rebuilt when extract_flow.py, tum_truth.py, model_error.py,
 this file's extraction code or the data change. With a warm cache a run is the flowcal
-solves only (278 solves: ~4 s on 2 cores; cold, with the build and PoseLib, ~45 s).
+solves only (278 solves: ~3 s on 2 cores; cold, with PoseLib, ~45 s).
 
 Which model error costs what (same scenes, one error switched off at a time):
     realbench.py --groups synthetic --synthetic corr_px=0     # no correlated tracker noise
     realbench.py --groups synthetic --synthetic readout=0     # global shutter
     realbench.py --groups synthetic --synthetic flow_px=2,5   # small motion
-("ms / solve" is the wall time of one `flowcal solve` process, start-up included, with
---jobs solves in parallel on a shared machine: a rough cost, not a benchmark; PoseLib's
-is the time when its answer was computed, before caching.)
+("ms / solve" is the wall time of one flowcal.solve call, reading the CSV included, with
+--jobs solves in parallel threads on a shared machine: a rough cost, not a benchmark;
+PoseLib's is the time when its answer was computed, before caching.)
 
-The flowcal binary: --flowcal PATH, else $FLOWCAL_BIN, else this repository's tree built
-with CMake into CACHE/flowcal-build (target flowcal_cli; incremental, so every run
-measures the current source). Exit status: 0, or 2 on a build error or a flow-building
-error; a data set that is absent only skips its groups (said in the output, the JSON's
-"skipped" and --compare).
+flowcal is the Python package (pip install ./tools/python), a snapshot of src/ when it
+was installed: install it again after changing the library, or the run measures the old
+one. Exit status: 0, or 2 when the package is missing or a flow cannot be built; a data
+set that is absent only skips its groups (said in the output, the JSON's "skipped" and
+--compare).
 """
 
 from __future__ import annotations
@@ -88,7 +90,6 @@ import hashlib
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 
@@ -106,7 +107,7 @@ RS_READOUT = 0.020        # s, as run_tum.RS_READOUT (Kinect v1 colour camera)
 STEPS = (1, 2, 3)
 EXTRACT_VERSION = 1       # bump when the extraction code in this file changes
 METHODS = ("default", "fixed-focal", "poselib")
-FLOWCAL_ARGS = {"default": [], "fixed-focal": ["--fixed-focal"]}
+FLOWCAL_ARGS = {"default": {}, "fixed-focal": {"model": "fixed_focal"}}   # flowcal.solve
 GROUP_TITLES = {
     "tum": "TUM fr1/desk, plain flow (15 flows, steps 1-3)",
     "tum-rs": "TUM fr1/desk, rolling-shutter corrected 20 ms (15 flows)",
@@ -161,27 +162,15 @@ def rel(path):
     return r if not r.startswith("..") else os.path.basename(a)
 
 
-# ---- flowcal binary ------------------------------------------------------------------
+# ---- flowcal -------------------------------------------------------------------------
 
-def find_flowcal(path, cache):
-    path = path or os.environ.get("FLOWCAL_BIN")
-    if path:
-        if not os.access(path, os.X_OK):
-            raise BenchError(f"flowcal binary not executable: {path}")
-        return path, False
-    build = os.path.join(cache, "flowcal-build")
-    exe = os.path.join(build, "tools", "flowcal")
-    cmds = []
-    if not os.path.isfile(os.path.join(build, "CMakeCache.txt")):
-        cmds.append(["cmake", "-S", REPO, "-B", build, "-DBUILD_TESTING=OFF",
-                     "-DFLOWCAL_ORACLE=OFF", "-DCMAKE_BUILD_TYPE=Release"])
-    cmds.append(["cmake", "--build", build, "--target", "flowcal_cli", "-j", "2"])
-    for c in cmds:
-        r = subprocess.run(c, capture_output=True, text=True)
-        if r.returncode != 0:
-            raise BenchError(f"{' '.join(c)} failed (a source file mid-edit? retry in a "
-                             f"minute):\n{r.stdout[-3000:]}{r.stderr[-3000:]}")
-    return exe, True
+def flowcal_package():
+    try:
+        import flowcal
+    except ImportError as e:
+        raise BenchError(f"the flowcal Python package is not installed ({e}); from the "
+                         "repository root: pip install ./tools/python") from None
+    return flowcal
 
 
 def library_version(label=None):
@@ -213,6 +202,15 @@ def write_views(path, p1, p2):
         w.writerow(["x1", "y1", "x2", "y2"])
         for (a, b), (c, d) in zip(p1, p2):
             w.writerow([f"{a:.6f}", f"{b:.6f}", f"{c:.6f}", f"{d:.6f}"])
+
+
+def read_xyuv(path):
+    """The x, y, u, v columns of a flow CSV ('#' comments, then a header), as the CLI's
+    parser reads them: N x 2 positions and N x 2 velocities."""
+    with open(path) as fh:
+        lines = [ln for ln in fh if ln.strip() and not ln.startswith("#")]
+    a = np.loadtxt(lines[1:], delimiter=",", ndmin=2) if len(lines) > 1 else np.zeros((0, 4))
+    return a[:, 0:2].copy(), a[:, 2:4].copy()
 
 
 def read_views(path):
@@ -522,18 +520,19 @@ def angle_deg(a, b):
     return float(np.degrees(np.arccos(np.clip(a @ b / (na * nb), -1, 1))))
 
 
-def run_flowcal(exe, item, extra):
-    cmd = [exe, "solve", "--pp", f"{item['pp'][0]:.6f},{item['pp'][1]:.6f}", *extra, item["csv"]]
+def run_flowcal(item, options):
+    """flowcal.solve on the item's flow CSV with the keyword arguments `options`, as a
+    record with the fields of the CLI's JSON line (run_tum.as_record)."""
+    import run_tum as RT
+    fc = flowcal_package()
     t0 = time.perf_counter()
+    xy, uv = read_xyuv(item["csv"])
     try:
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-        out = json.loads(r.stdout.strip().splitlines()[-1])
-    except subprocess.TimeoutExpired:
-        out = {"status": "timeout"}
-    except (ValueError, IndexError):
-        out = {"status": f"crash (exit {r.returncode})", "stderr": r.stderr[-300:]}
+        out = RT.as_record(fc.solve(xy, uv, item["pp"], **options))
+    except (TypeError, ValueError) as e:   # input the package refuses: a result too
+        out = {"status": "bad_input", "error": str(e)[:300]}
     out["seconds"] = time.perf_counter() - t0
-    return out
+    return {k: v for k, v in out.items() if not k.startswith("_")}
 
 
 def run_poselib(item):
@@ -639,17 +638,17 @@ def summarize(rows, method):
             "statuses": statuses}
 
 
-def evaluate(exe, groups, jobs=2):
+def evaluate(groups, jobs=2):
     """groups: {name: items}. Returns {name: {"rows": [...], "summary": {...}}}."""
     tasks = []
     for g, items in groups.items():
         for i, it in enumerate(items):
-            for m, extra in FLOWCAL_ARGS.items():
-                tasks.append((g, i, m, extra))
+            for m, opts in FLOWCAL_ARGS.items():
+                tasks.append((g, i, m, opts))
     results = {}
     with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as ex:
-        futs = {ex.submit(run_flowcal, exe, groups[g][i], extra): (g, i, m)
-                for g, i, m, extra in tasks}
+        futs = {ex.submit(run_flowcal, groups[g][i], opts): (g, i, m)
+                for g, i, m, opts in tasks}
         for fu in cf.as_completed(futs):
             results[futs[fu]] = fu.result()
     out = {}
@@ -829,11 +828,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__)
-    ap.add_argument("--flowcal", help="flowcal binary (default $FLOWCAL_BIN, else build "
-                    "this tree into CACHE/flowcal-build)")
-    ap.add_argument("--library", metavar="TEXT", help="what the binary is, for the report "
-                    "(default: HEAD and whether src/ or include/ are modified)")
-    ap.add_argument("--cache", default=DEFAULT_CACHE, help="flows, PoseLib answers, build "
+    ap.add_argument("--library", metavar="TEXT", help="what the installed flowcal package "
+                    "was built from, for the report (default: HEAD and whether src/ or "
+                    "include/ are modified)")
+    ap.add_argument("--cache", default=DEFAULT_CACHE, help="flows, PoseLib answers "
                     "(default build-realbench/ in the repository)")
     ap.add_argument("--tum", default=os.environ.get("FLOWCAL_TUM_DATA", DEFAULT_TUM),
                     help="TUM fr1/desk folder (default $FLOWCAL_TUM_DATA or "
@@ -867,7 +865,7 @@ def main(argv=None):
     t_start = time.perf_counter()
     CACHE_DIR = os.path.abspath(a.cache)
     os.makedirs(CACHE_DIR, exist_ok=True)
-    # one run at a time per cache (the build and the cache files are shared)
+    # one run at a time per cache (its files are shared)
     import fcntl
     lock = open(os.path.join(CACHE_DIR, "lock"), "w")
     try:
@@ -880,8 +878,7 @@ def main(argv=None):
     if bad:
         ap.error(f"unknown group(s) {bad}; choose from {ALL_GROUPS}")
     try:
-        exe, built = find_flowcal(a.flowcal, CACHE_DIR)
-        t_build = time.perf_counter() - t_start
+        fc = flowcal_package()
         groups, metas, skipped = {}, {}, {}
         if "tum" in wanted or "tum-rs" in wanted:
             try:
@@ -926,7 +923,7 @@ def main(argv=None):
         log(f"error while building the flows: {type(e).__name__}: {e}")
         return 2
     t_flows = time.perf_counter() - t_start
-    res = evaluate(exe, groups, a.jobs)
+    res = evaluate(groups, a.jobs)
     if "tum" in res and "oxford" in res:
         rows = res["tum"]["rows"] + res["oxford"]["rows"]
         combined = {m: summarize(rows, m) for m in METHODS}
@@ -936,12 +933,14 @@ def main(argv=None):
     import poselib
     import cv2
     doc = {"tool": "tools/flow/realbench.py", "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-           "library": library_version(a.library) if (built or a.library) else (a.library or f"binary {rel(exe)}"),
-           "flowcal": rel(exe), "poselib": poselib.__version__, "opencv": cv2.__version__,
-           "numpy": np.__version__, "methods": {**{m: " ".join(["flowcal solve --pp CX,CY", *x])
-                                                   for m, x in FLOWCAL_ARGS.items()},
+           "library": library_version(a.library),
+           "flowcal": f"Python package flowcal {fc.__version__}", "poselib": poselib.__version__,
+           "opencv": cv2.__version__, "numpy": np.__version__,
+           "methods": {**{m: "flowcal.solve(points, flows, (cx, cy)"
+                          + "".join(f", {k}={v!r}" for k, v in x.items()) + ")"
+                          for m, x in FLOWCAL_ARGS.items()},
                                                 "poselib": "estimate_shared_focal_relative_pose, default options"},
-           "seconds": {"build": round(t_build, 1), "flows": round(t_flows - t_build, 1),
+           "seconds": {"flows": round(t_flows, 1),
                        "total": round(t_total, 1)},
            "groups": {g: {"title": GROUP_TITLES[g], "meta": metas[g], **res[g]} for g in res},
            "real_plain_summary": combined, "skipped": skipped}
@@ -962,8 +961,7 @@ def main(argv=None):
         print("(real = tum + oxford: every real flow without rolling-shutter correction)")
     for g, why in skipped.items():
         print(f"{g:20s} SKIPPED: {why}")
-    print(f"({t_total:.1f} s: build {t_build:.1f} s, flows {t_flows - t_build:.1f} s, "
-          f"solves {t_total - t_flows:.1f} s)")
+    print(f"({t_total:.1f} s: flows {t_flows:.1f} s, solves {t_total - t_flows:.1f} s)")
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(doc, fh, indent=1)

@@ -2,14 +2,14 @@
 """Regenerate the TUM fr1/desk evaluation of flowcal: flows, solves, truth, table, plots.
 
     python3 tools/flow/run_tum.py                      # everything, defaults below
-    python3 tools/flow/run_tum.py --flowcal build/tools/flowcal --no-plots
+    python3 tools/flow/run_tum.py --no-plots --no-diagnostics
 
 For every frame k and step s (s = 1, 2, 3 where frames k-s and k+s exist):
   1. flow at frame k (extract_flow.flow_at: corners, LK +-s frames with the
      forward-backward check, undistortion to square pixels, three-point derivative
      on the real time stamps; u, v in px/s), written to WORK/flow_k<K>_s<S>.csv;
-  2. `flowcal solve --pp CX,CY --points --inliers` with the library's defaults
-     (the "primary" configuration), plus the comparison configurations of CONFIGS;
+  2. flowcal.solve (the Python package) with the library's defaults (the "primary"
+     configuration), plus the comparison configurations of CONFIGS;
   3. truth at t_k - 0.010 s (the colour time stamps are ~10 ms late): f = fx,
      omega and v from the mocap trajectory by +-5 ms central differences
      (tum_truth.Trajectory.velocity), and a "window-matched" truth, the same
@@ -17,7 +17,7 @@ For every frame k and step s (s = 1, 2, 3 where frames k-s and k+s exist):
   4. a check of the conventions and of the tracks: the flow predicted from the truth
      and the Kinect depth of each tracked point against the measured flow, and the
      tracked points at frame k+s against their projection by the true poses;
-  5. the focal lengths of successive frames fused into one by `flowcal fuse` (the
+  5. the focal lengths of successive frames fused into one by flowcal.Fusion (the
      library's flowcal_fusion_add(): Kalman filter, 3-sigma gate, challenger restart),
      per step s over k, and with one flow field per frame k (its largest s, so that no
      frame is counted twice), for every configuration and both flows.
@@ -26,8 +26,9 @@ between the markers and only the tables are regenerated), docs/tum_results.json
 (every number; tests/real reads its bounds from the test file, not from here),
 docs/img/*.png.
 
-The flowcal binary: --flowcal PATH, else $FLOWCAL_BIN, else it is built from this
-repository with CMake into build-tum/cli (target flowcal_cli; $FLOWCAL_TUM_BUILD overrides).
+flowcal is the Python package (pip install ./tools/python): a snapshot of src/ when it
+was installed, so install it again after changing the library. The page says which
+sources it was built from (library_version).
 """
 
 from __future__ import annotations
@@ -53,17 +54,18 @@ DEFAULT_CALIB = os.path.join(HERE, "calib", "tum_fr1_rgb.yaml")
 TIME_OFFSET = 0.010   # s: colour time stamps are this much late w.r.t. the mocap clock
 STEPS = (1, 2, 3)
 
-# Configurations of `flowcal solve` evaluated. "default" is the primary one (the
-# library's defaults: IRLS-Sampson after LMedS); the others show what limits it.
-# "kappa" sets --noise-ratio to sigma(u)/sigma(x) = sqrt(2) / (t_{k+s} - t_{k-s}) 1/s,
-# the ratio the three-point difference gives for independent position noise.
+# Configurations evaluated: keyword arguments of flowcal.solve (the names are those of
+# the CLI's flags). "default" is the primary one (the library's defaults: IRLS-Sampson
+# after LMedS); the others show what limits it. "kappa" sets noise_ratio to
+# sigma(u)/sigma(x) = sqrt(2) / (t_{k+s} - t_{k-s}) 1/s, the ratio the three-point
+# difference gives for independent position noise.
 CONFIGS = {
-    "default": [],
-    "no-robust": ["--no-robust"],
-    "kappa": ["KAPPA"],
-    "no-robust+kappa": ["--no-robust", "KAPPA"],
+    "default": {},
+    "no-robust": {"robust": False},
+    "kappa": {"noise_ratio": "KAPPA"},
+    "no-robust+kappa": {"robust": False, "noise_ratio": "KAPPA"},
     # TUM's focal length is constant: f unknown, fdot = 0 (FLOWCAL_MODEL_FIXED_FOCAL)
-    "fixed-focal": ["--fixed-focal"],
+    "fixed-focal": {"model": "fixed_focal"},
 }
 PER_FRAME = ("default", "no-robust", "fixed-focal")   # configurations with per-frame tables
 FUSE_CONFIGS = ("default", "fixed-focal", "no-robust")
@@ -72,27 +74,19 @@ PRIMARY = "default"
 RS_READOUT = 0.020   # s: Kinect v1 RGB readout that best explains the truth (diagnostics D3)
 
 
-def find_flowcal(path: str | None) -> str:
-    path = path or os.environ.get("FLOWCAL_BIN")
-    if path:
-        if not os.access(path, os.X_OK):
-            raise SystemExit(f"run_tum: flowcal binary not executable: {path}")
-        return path
-    build = os.environ.get("FLOWCAL_TUM_BUILD", os.path.join(REPO, "build-tum", "cli"))
-    exe = os.path.join(build, "tools", "flowcal")
-    cmds = [["cmake", "-S", REPO, "-B", build, "-DFLOWCAL_ORACLE=OFF",
-             "-DCMAKE_BUILD_TYPE=Release"],
-            ["cmake", "--build", build, "--target", "flowcal_cli", "-j", "2"]]
-    for c in cmds:
-        r = subprocess.run(c, capture_output=True, text=True)
-        if r.returncode != 0:
-            raise SystemExit(f"run_tum: {' '.join(c)} failed:\n{r.stdout[-2000:]}{r.stderr[-2000:]}")
-    return exe
+def flowcal_package():
+    """The flowcal Python package (tools/python), or an exit that says how to get it."""
+    try:
+        import flowcal
+    except ImportError as e:
+        raise SystemExit(f"tools/flow: the flowcal Python package is not installed ({e}).\n"
+                         "From the repository root: pip install ./tools/python") from None
+    return flowcal
 
 
 def library_version(label: str | None = None) -> str:
     """HEAD commit of the repository and whether src/ or include/ differ from it (what a
-    fresh build of this tree gets); `label` (--library) for a binary built elsewhere."""
+    fresh build of this tree gets); `label` (--library) for a package built from other sources."""
     if label:
         return label
     try:
@@ -105,43 +99,71 @@ def library_version(label: str | None = None) -> str:
         return "unknown"
 
 
-def solve(flowcal: str, csv: str, cal, extra, points=None, inliers=None) -> dict:
-    cmd = [flowcal, "solve", "--pp", f"{cal.cx:.6f},{cal.cy:.6f}", *extra]
-    if points:
-        cmd += ["--points", points]
-    if inliers:
-        cmd += ["--inliers", inliers]
-    cmd.append(csv)
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    try:
-        line = r.stdout.strip().splitlines()[-1]
-        out = json.loads(line)
-    except (ValueError, IndexError):
-        raise RuntimeError(f"flowcal gave no JSON (exit {r.returncode}): {r.stderr}")
-    if (r.returncode == 0) != (out.get("status") == "ok"):
-        raise RuntimeError(f"flowcal exit {r.returncode} with status {out.get('status')}")
-    out["cmd"] = " ".join(cmd)
-    out["json_line"] = line   # verbatim, for `flowcal fuse`
-    return out
+def _num(x):
+    """A finite float, else None (what the CLI's JSON says: null)."""
+    return float(x) if x is not None and np.isfinite(x) else None
 
 
-def fuse(flowcal: str, lines, drift=None, gate=None) -> dict:
-    """`flowcal fuse` on the given `flowcal solve` JSON lines (in this order)."""
-    cmd = [flowcal, "fuse"]
-    if drift is not None:
-        cmd += ["--drift", f"{drift:g}"]
-    if gate is not None:
-        cmd += ["--gate", f"{gate:g}"]
-    r = subprocess.run(cmd, input="".join(x + "\n" for x in lines), capture_output=True,
-                       text=True)
-    try:
-        out = json.loads(r.stdout.strip().splitlines()[-1])
-    except (ValueError, IndexError):
-        raise RuntimeError(f"flowcal fuse gave no JSON (exit {r.returncode}): {r.stderr}")
-    if (r.returncode == 0) != (out.get("status") == "ok") or len(out["fate"]) != len(lines):
-        raise RuntimeError(f"flowcal fuse: exit {r.returncode}, {out}")
-    out["cmd"] = " ".join(cmd)
-    return out
+def as_record(res) -> dict:
+    """A flowcal.Result as the JSON record this evaluation keeps (the fields of the CLI's
+    `flowcal solve` line): estimates and sigmas None unless ok (and refined), a sigma the
+    data do not fix (inf) None, v_dir_sigma in degrees; the per-point arrays as private
+    fields (_inliers, _depths, _points: not written to the JSON)."""
+    ok = res.ok
+    sig = ok and not np.isnan(res.v_dir_sigma)   # NaN: refine=False, no error bars
+    vec = lambda a: [_num(x) for x in a] if ok else None  # noqa: E731
+    return {
+        "status": res.status.name.lower(),
+        "f": _num(res.f) if ok else None, "fdot": _num(res.fdot) if ok else None,
+        "omega": vec(res.omega), "v_dir": vec(res.v_dir),
+        "f_sigma": _num(res.f_sigma) if sig else None,
+        "fdot_sigma": _num(res.fdot_sigma) if sig else None,
+        "omega_sigma": vec(res.omega_sigma) if sig else None,
+        "v_dir_sigma_deg": _num(np.degrees(res.v_dir_sigma)) if sig else None,
+        "n": res.n, "n_inliers": res.n_inliers,
+        "sigma_px": _num(res.sigma) if ok else None,
+        "samples": res.samples, "iterations": res.iterations,
+        "refine_iterations": res.refine_iterations,
+        "_inliers": res.inliers, "_depths": res.depths, "_points": res.points}
+
+
+def solve(xy, uv, cal, options=None) -> dict:
+    """flowcal.solve on one flow field (N x 2 positions, N x 2 velocities) with the
+    principal point of cal and the keyword arguments `options`; as_record() of it."""
+    fc = flowcal_package()
+    return as_record(fc.solve(xy, uv, (cal.cx, cal.cy), **(options or {})))
+
+
+def fuse(solves, drift=None, gate=None) -> dict:
+    """flowcal.Fusion over the given solve records, in this order, as `flowcal fuse`
+    reports it: a frame whose status is not ok (or without f_sigma) is skipped; fate per
+    frame ("fused", "rejected", "skipped"), with a restart turning the fused frames into
+    rejected ones and the agreeing rejected ones into fused ones."""
+    fc = flowcal_package()
+    fu = fc.Fusion(0.0 if drift is None else drift, gate=gate)
+    fate = []
+    for o in solves:
+        what = "skipped"
+        if o["status"] == "ok" and o["f"] is not None and o["f_sigma"] is not None:
+            before = fu.frames
+            st = fu.add(o["f"], o["f_sigma"])
+            if st == fc.Status.OK:
+                what = "fused"
+                if fu.frames != before + 1:   # a restart: the last frames-1 rejections
+                    back = fu.frames - 1
+                    fate = ["rejected" if x == "fused" else x for x in fate]
+                    for k in range(len(fate) - 1, -1, -1):
+                        if back == 0:
+                            break
+                        if fate[k] == "rejected":
+                            fate[k], back = "fused", back - 1
+            elif st == fc.Status.INCONSISTENT:
+                what = "rejected"
+        fate.append(what)
+    ok = fu.frames > 0
+    return {"status": "ok" if ok else "no_frames", "f": fu.f if ok else None,
+            "f_sigma": fu.f_sigma if ok else None, "frames": fu.frames,
+            "rejected": fu.rejected, "skipped": fate.count("skipped"), "fate": fate}
 
 
 def fusion_sets(res):
@@ -166,9 +188,9 @@ def fusion(res, configs=FUSE_CONFIGS, drift=None, gate=None):
             continue
         for name, rows in fusion_sets(res).items():
             sol = [r["solves"][c] for r in rows]
-            fu = fuse(res["flowcal"], [o["json_line"] for o in sol], drift, gate)
+            fu = fuse(sol, drift, gate)
             # the same frames in reverse order: the filter's answer should not depend on it
-            rev = fuse(res["flowcal"], [o["json_line"] for o in sol[::-1]], drift, gate)
+            rev = fuse(sol[::-1], drift, gate)
             okf = [o["f"] for o in sol if o["status"] == "ok"]
             e = {"config": c, "set": name, "frames_in": [[r["k"], r["s"]] for r in rows],
                  "statuses": [o["status"] for o in sol], "fuse": fu, "fuse_reversed": rev,
@@ -216,13 +238,14 @@ def depth_files(data):
     return np.array([float(os.path.splitext(f)[0]) for f in names]), [os.path.join(d, f) for f in names]
 
 
-def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work=os.path.join(REPO, "build-tum", "flows"),
+def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, work=os.path.join(REPO, "build-tum", "flows"),
              steps=STEPS, configs=None, offset=TIME_OFFSET, progress=True, rs_readout=0.0,
              library=None):
-    """Runs the whole evaluation; returns a dict (also what goes to the JSON)."""
+    """Runs the whole evaluation; returns a dict (also what goes to the JSON). The flow
+    of each (k, s) is written to WORK/flow_k<K>_s<S>.csv, the input of `flowcal solve`."""
     import cv2
     configs = CONFIGS if configs is None else configs
-    flowcal = find_flowcal(flowcal)
+    fc = flowcal_package()
     os.makedirs(work, exist_ok=True)
     index = os.path.join(data, "rgb.txt")
     seq = E.open_index(index, quiet=True) if os.path.isfile(index) else \
@@ -253,19 +276,12 @@ def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work=os.path.
                # v1 w1 + v2 w2 = 0 (cos = 0), v1 = v2 = 0 (lateral = 0), v3 = 0
                "cos_v12_w12": float((vw[:2] @ omw[:2]) / (np.linalg.norm(vw[:2]) * np.linalg.norm(omw[:2]))),
                "lateral": float(np.linalg.norm(vw[:2]) / np.linalg.norm(vw))}
-        for name, extra in configs.items():
-            extra = [x for e in extra for x in (["--noise-ratio", f"{kappa:.6g}"] if e == "KAPPA" else [e])]
-            tag = name.replace("+", "_")
-            pts = os.path.join(work, f"points_{tag}_k{k:03d}_s{s}.csv")
-            inl = os.path.join(work, f"inliers_{tag}_k{k:03d}_s{s}.csv")
-            for p in (pts, inl):
-                if os.path.exists(p):
-                    os.remove(p)
-            est = solve(flowcal, csv, cal, extra, pts, inl)
+        for name, opts in configs.items():
+            opts = {key: (kappa if val == "KAPPA" else val) for key, val in opts.items()}
+            est = solve(ff.xy, ff.uv, cal, opts)
             est["f_true"] = f_true
             est["err"] = errors(est, f_true, om5, v5)
             est["err_win"] = errors(est, f_true, omw, vw)
-            est["points_csv"], est["inliers_csv"] = pts, inl
             row["solves"][name] = est
         # conventions / tracking check against the Kinect depth
         j = int(np.argmin(np.abs(dtimes - ff.t)))
@@ -294,7 +310,8 @@ def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, flowcal=None, work=os.path.
         rows.append(row)
         bar.step()
     bar.close()
-    return {"data": os.path.abspath(data), "calib": os.path.abspath(calib), "flowcal": flowcal,
+    return {"data": os.path.abspath(data), "calib": os.path.abspath(calib),
+            "flowcal": f"Python package flowcal {fc.__version__}",
             "offset_s": offset, "f_true": cal.fx, "pp": [cal.cx, cal.cy], "rows": rows,
             "configs": {k: v for k, v in configs.items()}, "primary": PRIMARY,
             "rs_readout": rs_readout, "library": library_version(library),
@@ -342,7 +359,7 @@ def tables_md(res, per_frame=None, check=True) -> str:
     L.append(f"Generated by `python3 tools/flow/run_tum.py` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. "
              f"Truth at t − {res['offset_s'] * 1000:.0f} ms; f_true = fx = {res['f_true']:.3f} px; "
              f"`--pp {res['pp'][0]:.6f},{res['pp'][1]:.6f}`; flow in px/s, so ω is in rad/s. "
-             f"Library: {res.get('library', 'unknown')}; binary `{res['flowcal']}`.\n")
+             f"Library: {res.get('library', 'unknown')} ({res['flowcal']}).\n")
     L.append("### Summary per configuration (medians over the frames with status ok)\n")
     L.append("σ_f is the library's standard deviation of f (`f_sigma`); \"within 3σ_f\" counts the ok "
              "frames with |f − f_true| ≤ 3 σ_f (error bars that are honest would give nearly all).\n")
@@ -407,12 +424,13 @@ def fusion_md(runs) -> str:
     L = []
     f_true = runs[0][1]["f_true"]
     L.append(f"Generated by `python3 tools/flow/run_tum.py` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
-             f"(library {runs[0][1].get('library', 'unknown')}). `flowcal fuse` (drift 0, gate 3σ, restart "
-             f"after 3 agreeing rejections) on the `flowcal solve` lines of the frames in time order "
+             f"(library {runs[0][1].get('library', 'unknown')}). flowcal.Fusion, the library's "
+             f"flowcal_fusion_add() as `flowcal fuse` runs it (drift 0, gate 3σ, restart "
+             f"after 3 agreeing rejections), on the solves of the frames in time order "
              f"(k = 1, 2, …); frames whose status is not ok are skipped. f_true = {f_true:.3f} px; "
              f"target (issue 9): |fused f − f_true| ≤ {FUSION_TARGET * 100:.0f}%. \"median\" is the plain "
-             f"median of the ok frames' f, for comparison; \"reversed\" is `flowcal fuse` on the same "
-             f"lines in the reverse order (k = 7, 6, …). z = (fused f − f_true) / fused σ_f.\n")
+             f"median of the ok frames' f, for comparison; \"reversed\" is the same fusion of the "
+             f"same frames in the reverse order (k = 7, 6, …). z = (fused f − f_true) / fused σ_f.\n")
     L.append("| flow | config | frames fused | fused f (px) | σ_f (px) | f err | z | fused / rejected / skipped | fate per frame | reversed: f (err) | median of ok frames | within 3%? |")
     L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     ab = {"fused": "F", "rejected": "R", "skipped": "S"}
@@ -505,12 +523,12 @@ def main(argv=None):
                                  epilog=__doc__)
     ap.add_argument("--data", default=DEFAULT_DATA, help="TUM folder (default ../shared/data/tum-fr1-desk)")
     ap.add_argument("--calib", default=DEFAULT_CALIB)
-    ap.add_argument("--flowcal", help="flowcal binary (default $FLOWCAL_BIN or a fresh build)")
     ap.add_argument("--library", metavar="TEXT",
-                    help="what the binary was built from, for the page (default: this "
-                         "repository's HEAD and whether src/ or include/ are modified)")
+                    help="what the installed flowcal package was built from, for the page "
+                         "(default: this repository's HEAD and whether src/ or include/ "
+                         "are modified)")
     ap.add_argument("--work", default=os.path.join(REPO, "build-tum", "flows"),
-                    help="flows, points, inliers (default build-tum/flows in the repository)")
+                    help="the flow CSVs (default build-tum/flows in the repository)")
     ap.add_argument("--docs", default=os.path.join(REPO, "docs"), help="results page and img/ (default docs/)")
     ap.add_argument("--steps", default="1,2,3")
     ap.add_argument("--rolling-shutter", type=float, default=RS_READOUT, metavar="T",
@@ -526,11 +544,11 @@ def main(argv=None):
         raise SystemExit(f"run_tum: data folder not found: {a.data}")
     steps = tuple(int(x) for x in a.steps.split(","))
     try:
-        res = evaluate(a.data, a.calib, a.flowcal, a.work, steps, progress=not a.quiet,
+        res = evaluate(a.data, a.calib, a.work, steps, progress=not a.quiet,
                        library=a.library)
         res_rs = None
         if a.rolling_shutter:
-            res_rs = evaluate(a.data, a.calib, res["flowcal"], os.path.join(a.work, "rs"), steps,
+            res_rs = evaluate(a.data, a.calib, os.path.join(a.work, "rs"), steps,
                               progress=not a.quiet, rs_readout=a.rolling_shutter,
                               library=a.library)
     except E.FlowError as e:
@@ -541,11 +559,11 @@ def main(argv=None):
             rr["fusion"] = fusion(rr)
     if not a.no_diagnostics:
         import diagnostics
-        res["diagnostics"] = diagnostics.run(res, sys.modules[__name__], a.work)
+        res["diagnostics"] = diagnostics.run(res, sys.modules[__name__])
         for tag, rr in (("plain", res), ("rs", res_rs)):
             if rr is not None:
                 res["diagnostics"][f"subsets_{tag}"] = diagnostics.subsets(
-                    rr, sys.modules[__name__], a.work)
+                    rr, sys.modules[__name__])
                 res["diagnostics"][f"seeds_{tag}"] = diagnostics.seeds(rr, sys.modules[__name__])
     if not a.no_plots:
         import plots

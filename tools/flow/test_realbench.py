@@ -1,11 +1,11 @@
 """Checks of the measuring instrument itself (tools/flow/realbench.py, model_error.py):
 the synthetic generator's geometry, the PoseLib translation convention, the Oxford truth,
 and the report code. `python3 -m pytest tools/flow/test_realbench.py -q` (~5 s); the
-Oxford test skips without the data, the flowcal test without $FLOWCAL_BIN."""
+Oxford test skips without the data, the flowcal test without the flowcal package
+(pip install ./tools/python)."""
 
 import json
 import os
-import subprocess
 import sys
 
 import numpy as np
@@ -83,14 +83,12 @@ def test_oxford_truth_predicts_the_measured_flow():
 
 
 def test_flowcal_on_exact_small_motion(tmp_path):
-    exe = os.environ.get("FLOWCAL_BIN")
-    if not exe:
-        pytest.skip("set FLOWCAL_BIN to a flowcal binary")
+    pytest.importorskip("flowcal", reason="pip install ./tools/python")
     sc = M.scene(3, flow_px=1.0, readout=0, corr_px=0, white_px=0, outliers=0)
     tr = M.truth(sc)
     csv = tmp_path / "f.csv"
     RB.write_xyuv(str(csv), sc["mid"], sc["vel"])
-    out = RB.run_flowcal(exe, {"csv": str(csv), "pp": tr["pp"]}, [])
+    out = RB.run_flowcal({"csv": str(csv), "pp": tr["pp"]}, {})
     assert out["status"] == "ok"
     assert abs(out["f"] / tr["f_true"] - 1) < 1e-3
     assert RB.angle_deg(out["v_dir"], tr["v_true"]) < 1.0
