@@ -522,13 +522,13 @@ def angle_deg(a, b):
 
 def run_flowcal(item, options):
     """flowcal.solve on the item's flow CSV with the keyword arguments `options`, as a
-    record with the fields of the CLI's JSON line (run_tum.as_record)."""
-    import run_tum as RT
+    record with the fields of the CLI's JSON line (solver.as_record)."""
+    import solver
     fc = flowcal_package()
     t0 = time.perf_counter()
     xy, uv = read_xyuv(item["csv"])
     try:
-        out = RT.as_record(fc.solve(xy, uv, item["pp"], **options))
+        out = solver.as_record(fc.solve(xy, uv, item["pp"], **options))
     except (TypeError, ValueError) as e:   # input the package refuses: a result too
         out = {"status": "bad_input", "error": str(e)[:300]}
     out["seconds"] = time.perf_counter() - t0
