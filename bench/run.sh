@@ -3,12 +3,12 @@
 #   sh bench/run.sh [OUTDIR]        (default OUTDIR = build-bench/results)
 # Needs: cmake, a C and C++ compiler, Eigen 3 headers, LAPACKE, valgrind; for the
 # peers part a Python venv with tools/peers/requirements.txt and the flowcal package
-# (pip install ./tools/python; PEERS_PY, default /tmp/peers-venv/bin/python; skipped
-# when missing). RUN_ICOUNT=1 adds the peers'
+# (pip install ./tools/python; PEERS_PY, default build-peers/venv/bin/python as
+# requirements.txt makes it; skipped when missing). RUN_ICOUNT=1 adds the peers'
 # instruction counts (tools/peers/icount.sh, about 10 minutes).
 set -eu
 OUT=${1:-build-bench/results}
-PY=${PEERS_PY:-/tmp/peers-venv/bin/python}
+PY=${PEERS_PY:-build-peers/venv/bin/python}
 mkdir -p "$OUT"
 cmake -S bench -B build-bench -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build-bench -j2 >/dev/null

@@ -29,7 +29,9 @@ typedef struct scene {
 
 /* Fills s with a random well-conditioned scene: f in [fmin, fmax], principal point
  * off-centre, fdot = +-1% of f per frame, rotation and translation with a lateral
- * component, scaled so the median flow is about `flow_px` pixels per frame. */
+ * component, scaled so the median flow is about `flow_px` pixels per frame.
+ * tools/peers/peers.py has a bit-identical Python port (scene_random there, checked by
+ * tools/peers/test_peers.py): a change here goes there too. */
 void scene_random(scene *s, uint64_t seed, double fmin, double fmax, double flow_px);
 
 /* n samples of s into flow; the true depth Z (with |v| = 1) into depth (may be NULL),

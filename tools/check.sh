@@ -266,20 +266,35 @@ PKG_CONFIG_PATH="$prefix/lib/pkgconfig" cc -std=c99 -Wall -Werror "$out/example.
     -o "$out/example-pc"
 "$out/example-pc"
 
+# The Python package (tools/python): built from this tree into a venv, its pytest suite.
+# The tools that call it run in the same venv (its Python is $py): the checks of
+# tools/peers/peers.py and tools/flow/realbench.py that need neither OpenCV nor PoseLib,
+# and the real-data step below.
+py=""
+if command -v python3 >/dev/null 2>&1; then
+    section "python package (tools/python)"
+    FLOWCAL_CHECK_DIR="$out" sh "$root/tools/python/test.sh"
+    if [ -n "${FLOWCAL_PY:-}" ]; then   # the interpreter test.sh used
+        py=$FLOWCAL_PY
+        [ ! -d "$py" ] || py=$py/bin/python
+    else
+        py=$out/python-venv/bin/python
+    fi
+    "$py" -m pytest -q -p no:cacheprovider "$root/tools/peers/test_peers.py" \
+        "$root/tools/flow/test_realbench.py"
+fi
+
 # The real-sequence regression (TUM fr1/desk; tests/real/test_tum.py finds the frames
 # at $FLOWCAL_TUM_DATA, default ../shared/data/tum-fr1-desk beside the repository, and
 # skips the whole module without them, which pytest reports as exit 5). Without the
-# data this step says so in one line; with them it runs the test, and also checks the
-# first case by pointing the test at an empty folder.
+# data this step says so in one line; with them it runs the test (OpenCV and the flowcal
+# package in the venv above), and also checks the first case by pointing the test at an
+# empty folder.
 section "real data (TUM fr1/desk)"
 tum=${FLOWCAL_TUM_DATA:-$root/../shared/data/tum-fr1-desk}
 real_absent() { # DIR: the test must skip cleanly, with its reason, when DIR has no data
-    if ! python3 -c 'import pytest' >/dev/null 2>&1; then
-        echo "real data: skipped, no TUM data at $1 (and no pytest to run the test)"
-        return 0
-    fi
     rc=0
-    FLOWCAL_TUM_DATA="$1" python3 -m pytest "$root/tests/real" -q -rs -p no:cacheprovider \
+    FLOWCAL_TUM_DATA="$1" "$py" -m pytest "$root/tests/real" -q -rs -p no:cacheprovider \
         > "$out/real-absent.log" 2>&1 || rc=$?
     line=$(sed -n 's/^SKIPPED \[[0-9]*\] [^ ]* //p' "$out/real-absent.log")
     if [ $rc -ne 5 ] || ! echo "$line" | grep -q '^TUM data not present'; then
@@ -289,22 +304,16 @@ real_absent() { # DIR: the test must skip cleanly, with its reason, when DIR has
     fi
     echo "real data: skipped, $line"
 }
-if ! command -v python3 >/dev/null 2>&1; then
+if [ -z "$py" ]; then
     echo "real data: skipped, no python3"
 elif [ -f "$tum/groundtruth.txt" ]; then
-    python3 -m pip install -q -r "$root/tools/flow/requirements.txt"
-    FLOWCAL_TUM_DATA="$tum" FLOWCAL_BIN="$out/gcc-double/tools/flowcal" \
-        python3 -m pytest "$root/tests/real" -q
+    "$py" -m pip install -q --disable-pip-version-check -r "$root/tools/flow/requirements.txt"
+    "$py" -c 'import cv2, flowcal'   # fails here rather than skip in the test
+    FLOWCAL_TUM_DATA="$tum" "$py" -m pytest "$root/tests/real" -q -p no:cacheprovider
     mkdir -p "$out/no-data"
     real_absent "$out/no-data"
 else
     real_absent "$tum"
-fi
-
-# The Python package (tools/python): built from this tree into a venv, its pytest suite.
-if command -v python3 >/dev/null 2>&1; then
-    section "python package (tools/python)"
-    FLOWCAL_CHECK_DIR="$out" sh "$root/tools/python/test.sh"
 fi
 
 # Firmware flags and FPU modes (issue 16): -ffast-math with gcc and clang, both real

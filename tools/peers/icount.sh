@@ -4,14 +4,14 @@
 #   Ir(one call) = (Ir of a python process making 4 calls - Ir with 1 call) / 3
 # so interpreter start-up, imports, data synthesis and first-call set-up cancel out.
 # Usage (repository root): sh tools/peers/icount.sh [SEEDS...]   (default: 2 4)
-# PEERS_PY selects the interpreter (default /tmp/peers-venv/bin/python; it needs
-# tools/peers/requirements.txt and the flowcal package, pip install ./tools/python;
-# flowcal's Ir include the package's Python-side checks); METHODS the
+# PEERS_PY selects the interpreter (default build-peers/venv/bin/python, as
+# tools/peers/requirements.txt makes it: with OpenCV, PoseLib and the flowcal package;
+# flowcal's Ir include the package's Python side, about 0.2 ms a call); METHODS the
 # method indices (default "0 2 3 4 5": flowcal, PoseLib default, PoseLib 20..100,
 # OpenCV LMedS, OpenCV MAGSAC; 6 and 7 are flowcal's fixed-focal model and refine = 0);
 # SCENARIO the peers.py scenario index (default 3; issue 9's are 7..14).
 set -eu
-PY=${PEERS_PY:-/tmp/peers-venv/bin/python}
+PY=${PEERS_PY:-build-peers/venv/bin/python}
 SEEDS=${*:-2 4}
 TMP=${TMPDIR:-/tmp}/flowcal-icount.$$
 mkdir -p "$TMP"
