@@ -31,6 +31,22 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 target_link_libraries(_flowcal PRIVATE flowcal::flowcal)
 
+# The library sources compiled in, as one hash (flowcal.SOURCE_SHA256): "PATH SHA256\n"
+# per file of src/*.c, src/*.h and include/*.h, sorted by path, hashed again.
+# flowcal.source_sha256(root) computes the same over a checkout, so a tool can tell
+# that the installed package is not the tree it runs in (pip configures afresh on
+# every install, so this is the tree at install time).
+file(GLOB _fc_sources RELATIVE "${FLOWCAL_ROOT}" "${FLOWCAL_ROOT}/src/*.c"
+     "${FLOWCAL_ROOT}/src/*.h" "${FLOWCAL_ROOT}/include/*.h")
+list(SORT _fc_sources)
+set(_fc_list "")
+foreach(_fc_file IN LISTS _fc_sources)
+  file(SHA256 "${FLOWCAL_ROOT}/${_fc_file}" _fc_hash)
+  string(APPEND _fc_list "${_fc_file} ${_fc_hash}\n")
+endforeach()
+string(SHA256 _fc_sources_hash "${_fc_list}")
+target_compile_definitions(_flowcal PRIVATE FLOWCAL_PY_SOURCE_SHA256="${_fc_sources_hash}")
+
 # Fields flowcal.h may gain during development, found by name (never by offset).
 include(CheckStructHasMember)
 set(CMAKE_REQUIRED_INCLUDES "${FLOWCAL_ROOT}/include")

@@ -19,6 +19,11 @@
 
 #include "flowcal.h"
 
+/* SHA-256 over the library sources compiled in (tools/python/CMakeLists.txt) */
+#ifndef FLOWCAL_PY_SOURCE_SHA256
+#define FLOWCAL_PY_SOURCE_SHA256 ""
+#endif
+
 /* The package is built in double (CMakeLists.txt), and hands flowcal_flow arrays to the
  * library as an (n, 4) float64 array of x, y, u, v. */
 typedef char flowcal_py_real_is_double[(sizeof(flowcal_real) == sizeof(double)) ? 1 : -1];
@@ -557,6 +562,7 @@ PyMODINIT_FUNC PyInit__flowcal(void)
         return NULL;
     }
     if (PyModule_AddStringConstant(m, "VERSION", FLOWCAL_VERSION_STRING) < 0 ||
+        PyModule_AddStringConstant(m, "SOURCE_SHA256", FLOWCAL_PY_SOURCE_SHA256) < 0 ||
         PyModule_AddStringConstant(m, "REAL", FLOWCAL_REAL_NAME) < 0 ||
         PyModule_AddIntConstant(m, "MIN_POINTS", (long)FLOWCAL_MIN_POINTS) < 0 ||
         PyModule_AddIntConstant(m, "SIZEOF_FLOW", (long)sizeof(flowcal_flow)) < 0 ||

@@ -3,6 +3,7 @@ statuses, bad input refused, Fusion, the status enum against flowcal_status_str,
 the GIL released during a solve."""
 
 import math
+import os
 import threading
 import time
 
@@ -428,3 +429,20 @@ def test_results_pickle():
     assert np.array_equal(r2.depths, r.depths) and np.array_equal(r2.inliers, r.inliers)
     bad = pickle.loads(pickle.dumps(flowcal.solve(sc.points[:3], sc.flows[:3], sc.pp)))
     assert bad.status is flowcal.Status.TOO_FEW_POINTS and bad.inliers is None
+
+
+def test_source_hash_is_this_checkout(tmp_path):
+    """SOURCE_SHA256 is source_sha256() of the tree the package was installed from (this
+    one, when test.sh installed it); a changed source file changes the hash."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__)))))
+    assert len(flowcal.SOURCE_SHA256) == 64
+    assert flowcal.source_sha256(root) == flowcal.SOURCE_SHA256, \
+        "the installed package was built from other sources: pip install ./tools/python"
+    for d in ("src", "include"):
+        (tmp_path / d).mkdir()
+    (tmp_path / "src" / "a.c").write_text("int a;\n")
+    (tmp_path / "include" / "a.h").write_text("\n")
+    h = flowcal.source_sha256(str(tmp_path))
+    (tmp_path / "src" / "a.c").write_text("int b;\n")
+    assert flowcal.source_sha256(str(tmp_path)) != h

@@ -21,8 +21,11 @@ the unit of the flow, depths for ``|v| = 1``.
 """
 
 import enum
+import glob
+import hashlib
 import math
 import numbers
+import os
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -32,13 +35,30 @@ from . import _flowcal
 
 __all__ = ["solve", "Result", "Fusion", "Status", "Model", "Estimator", "FlowcalError",
            "workspace_size", "status_str", "default_options", "MIN_POINTS", "REAL",
-           "__version__"]
+           "SOURCE_SHA256", "source_sha256", "__version__"]
 
 __version__ = _flowcal.VERSION
 REAL = _flowcal.REAL
 """The library's real type (always "double" in this package)."""
 MIN_POINTS = _flowcal.MIN_POINTS
 """The least number of samples flowcal_solve() accepts (FLOWCAL_MIN_POINTS)."""
+SOURCE_SHA256 = _flowcal.SOURCE_SHA256
+"""The library sources this package was compiled from, as source_sha256() hashes them."""
+
+
+def source_sha256(root):
+    """SHA-256 over a flowcal checkout's library sources (src/*.c, src/*.h, include/*.h):
+    "PATH SHA256" per file, one a line, sorted by path, hashed again. Equal to
+    SOURCE_SHA256 exactly when this package was compiled from those files, so a tool
+    can tell that the installed package is older than the tree (pip install again)."""
+    paths = sorted(os.path.relpath(p, root).replace(os.sep, "/")
+                   for pattern in ("src/*.c", "src/*.h", "include/*.h")
+                   for p in glob.glob(os.path.join(root, pattern)))
+    lines = []
+    for rel in paths:
+        with open(os.path.join(root, rel), "rb") as fh:
+            lines.append("%s %s\n" % (rel, hashlib.sha256(fh.read()).hexdigest()))
+    return hashlib.sha256("".join(lines).encode()).hexdigest()
 
 
 def status_str(code):
