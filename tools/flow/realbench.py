@@ -165,12 +165,12 @@ def rel(path):
 # ---- flowcal -------------------------------------------------------------------------
 
 def flowcal_package():
+    """solver.flowcal_package(), its exit a BenchError (exit status 2)."""
+    import solver
     try:
-        import flowcal
-    except ImportError as e:
-        raise BenchError(f"the flowcal Python package is not installed ({e}); from the "
-                         "repository root: pip install ./tools/python") from None
-    return flowcal
+        return solver.flowcal_package()
+    except SystemExit as e:
+        raise BenchError(str(e)) from None
 
 
 def library_version(label=None):

@@ -48,7 +48,7 @@ sys.path.insert(0, HERE)
 
 import extract_flow as E  # noqa: E402
 import tum_truth as T  # noqa: E402
-from solver import as_record, flowcal_package, fuse, solve  # noqa: E402,F401
+from solver import as_record, flowcal_package, fuse, package_stale, solve  # noqa: E402,F401
 
 DEFAULT_DATA = os.path.join(REPO, "..", "shared", "data", "tum-fr1-desk")
 DEFAULT_CALIB = os.path.join(HERE, "calib", "tum_fr1_rgb.yaml")
@@ -76,18 +76,21 @@ RS_READOUT = 0.020   # s: Kinect v1 RGB readout that best explains the truth (di
 
 
 def library_version(label: str | None = None) -> str:
-    """HEAD commit of the repository and whether src/ or include/ differ from it (what a
-    fresh build of this tree gets); `label` (--library) for a package built from other sources."""
+    """HEAD commit of the repository and whether src/ or include/ differ from it, and a
+    note when the installed flowcal package was not compiled from these sources
+    (package_stale); `label` (--library) for a package built from other sources."""
     if label:
         return label
+    stale = package_stale()
+    note = f" ({stale})" if stale else ""
     try:
         head = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
                               capture_output=True, text=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "src", "include"],
                                capture_output=True, text=True).stdout.strip()
-        return head + (" + uncommitted changes in src/ or include/" if dirty else "")
+        return head + (" + uncommitted changes in src/ or include/" if dirty else "") + note
     except OSError:
-        return "unknown"
+        return "unknown" + note
 
 
 def fusion_sets(res):

@@ -7,17 +7,42 @@ lines, so the pages and JSON files read as before. Needs numpy and the package o
 
 from __future__ import annotations
 
+import os
+import sys
+
 import numpy as np
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+_warned = []
 
 
 def flowcal_package():
-    """The flowcal Python package (tools/python), or an exit that says how to get it."""
+    """The flowcal Python package (tools/python), or an exit that says how to get it.
+    Warns once (stderr) when it was not compiled from this tree's sources."""
     try:
         import flowcal
     except ImportError as e:
         raise SystemExit(f"tools/flow: the flowcal Python package is not installed ({e}).\n"
                          "From the repository root: pip install ./tools/python") from None
+    if not _warned:
+        _warned.append(True)
+        why = package_stale(flowcal)
+        if why:
+            sys.stderr.write(f"tools/flow: warning: {why}; the results are that package's "
+                             "(pip install ./tools/python to measure this tree)\n")
     return flowcal
+
+
+def package_stale(fc=None):
+    """None when the installed package was compiled from this tree's src/ and include/
+    (flowcal.SOURCE_SHA256 against flowcal.source_sha256), else what differs."""
+    fc = fc or flowcal_package()
+    built = getattr(fc, "SOURCE_SHA256", "")
+    if not built:
+        return "the installed flowcal package does not say which sources it was built from"
+    if fc.source_sha256(REPO) != built:
+        return "the installed flowcal package was built from other sources than this tree's"
+    return None
 
 
 def _num(x):

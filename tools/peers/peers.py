@@ -44,6 +44,7 @@ Usage (after pip install ./tools/python and -r tools/peers/requirements.txt):
 """
 import argparse
 import math
+import os
 import sys
 import time
 
@@ -56,12 +57,18 @@ flowcal_last = {}  # per method: status, f_sigma of the last call (for --csv)
 
 
 def import_flowcal():
-    """The flowcal package, or an exit that says how to install it."""
+    """The flowcal package, or an exit that says how to install it; a warning when it
+    was not compiled from this tree's sources (flowcal.SOURCE_SHA256)."""
     try:
         import flowcal
     except ImportError as e:
         sys.exit("peers.py: the flowcal Python package is not installed (%s).\n"
                  "From the repository root: pip install ./tools/python" % e)
+    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    built = getattr(flowcal, 'SOURCE_SHA256', '')   # '' in a package older than it
+    if not built or built != flowcal.source_sha256(repo):
+        sys.stderr.write('peers.py: warning: the installed flowcal package was not built '
+                         'from this tree\'s sources (pip install ./tools/python)\n')
     return flowcal
 
 
