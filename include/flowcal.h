@@ -87,7 +87,7 @@ typedef enum flowcal_status {
     FLOWCAL_ERR_INCONSISTENT = -15,    /* flowcal_fusion_add(): the frame's focal length
                                           disagrees with the fused one beyond their
                                           error bars; it was not fused */
-    FLOWCAL_ERR_FOCAL_UNDETERMINED = -16 /* the refinement's f_sigma is half of f or
+    FLOWCAL_ERR_FOCAL_UNDETERMINED = -16 /* the refinement's f_sigma is a quarter of f or
                                           more: the flow does not fix f (too little
                                           motion or depth relief for the noise); try
                                           FLOWCAL_MODEL_KNOWN_FOCAL, or fuse frames */
@@ -118,9 +118,14 @@ typedef enum flowcal_estimator {
 
 /* What is unknown about the camera. */
 typedef enum flowcal_model {
-    FLOWCAL_MODEL_FREE = 0,         /* f and fdot unknown: a zooming camera (default) */
+    FLOWCAL_MODEL_FREE = 0,         /* f and fdot unknown: a zooming camera */
     FLOWCAL_MODEL_FIXED_FOCAL = 1,  /* f unknown, fdot = 0 */
-    FLOWCAL_MODEL_KNOWN_FOCAL = 2   /* f = opt->focal, fdot = 0: ego-motion only */
+    FLOWCAL_MODEL_KNOWN_FOCAL = 2,  /* f = opt->focal, fdot = 0: ego-motion only */
+    FLOWCAL_MODEL_AUTO = 3          /* FREE or FIXED_FOCAL, as the flow says (default):
+                                       fdot = 0 unless the free fit lowers the cost by
+                                       more than log(n) residual variances (a
+                                       likelihood-ratio test with BIC's penalty);
+                                       result->model says which */
 } flowcal_model;
 
 /* Options. Always start from flowcal_options_init(), then change what you need. */
@@ -155,7 +160,7 @@ typedef struct flowcal_options {
                                      convergence on the final one; default); 0 = the
                                      paper's plain LMedS */
     /* The key parameters themselves. */
-    flowcal_model model;          /* default FLOWCAL_MODEL_FREE */
+    flowcal_model model;          /* default FLOWCAL_MODEL_AUTO */
     flowcal_real focal;           /* f in pixels for FLOWCAL_MODEL_KNOWN_FOCAL (> 0);
                                      ignored otherwise (default 0) */
     int refine;                   /* 1 = refine the closed form by Levenberg-Marquardt
@@ -210,6 +215,9 @@ typedef struct flowcal_result {
     uint32_t refine_iterations;/* Levenberg-Marquardt steps of the refinement that
                                   gave calib (== max_iterations: the cap stopped it,
                                   not the tolerance) */
+    flowcal_model model;       /* the model calib is in: opt->model, or under
+                                  FLOWCAL_MODEL_AUTO the one chosen (FREE when the
+                                  refinement is off) */
 } flowcal_result;
 
 /* ---- Workspace -------------------------------------------------------------------- */

@@ -74,7 +74,7 @@ void flowcal_options_init(flowcal_options *opt)
     opt->max_samples = 500u;
     opt->inlier_k = FLOWCAL_R(2.5);
     opt->reclassify = 1;
-    opt->model = FLOWCAL_MODEL_FREE;
+    opt->model = FLOWCAL_MODEL_AUTO;
     opt->focal = 0;
     opt->refine = 1;
 }
@@ -106,9 +106,9 @@ static flowcal_status check_options(const flowcal_options *o)
         !(o->confidence <= FLOWCAL_R(0.9999)) || o->max_samples < 1u ||
         o->max_samples > 100000u || !(o->inlier_k > 0) || (o->adaptive != 0 &&
         o->adaptive != 1) || (o->reclassify != 0 && o->reclassify != 1) ||
-        (unsigned)o->model > (unsigned)FLOWCAL_MODEL_KNOWN_FOCAL ||
+        (unsigned)o->model > (unsigned)FLOWCAL_MODEL_AUTO ||
         (o->refine != 0 && o->refine != 1) ||
-        (o->model != FLOWCAL_MODEL_FREE && o->refine == 0) ||
+        (o->model != FLOWCAL_MODEL_FREE && o->model != FLOWCAL_MODEL_AUTO && o->refine == 0) ||
         (o->model == FLOWCAL_MODEL_KNOWN_FOCAL && !(o->focal > 0))) {
         return FLOWCAL_ERR_BAD_ARG;
     }
@@ -203,6 +203,48 @@ static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
     return st;
 }
 
+/*
+ * FLOWCAL_MODEL_AUTO: fdot = 0 unless the flow asks for it. On the inliers, refine the
+ * key to the least-squares minimum with fdot free and again with fdot held at 0: twice
+ * the rise of the cost over the residual variance is the likelihood-ratio statistic of
+ * fdot = 0, chi^2 with one degree of freedom when the focal length is constant. It is
+ * weighed against log(n) (Schwarz's BIC): a zoom must explain more than one more
+ * parameter explains by chance, and more so as n grows. Forward motion and zoom explain
+ * the same radial flow, so there the free fit gains little and the constant focal length
+ * stands. (Tukey's costs over all samples instead let the constant-focal fit take in a
+ * few outliers near the band and win: measured, 20% outliers, 1.36x the error of the
+ * zooming model on zooming scenes.) *key and *model get the choice.
+ */
+static void choose_model(const flowcal_flow *flow, size_t n, const uint8_t *mask,
+                         const flowcal_norm *Tc, const flowcal_options *opt,
+                         flowcal_real kappa2, flowcal_key *key, flowcal_model *model,
+                         uint32_t *iterations)
+{
+    flowcal_key kf = *key, kz;
+    flowcal_real cf = 0, cz = 0, s2;
+    size_t used = count_marked(mask, n);
+    uint32_t i1 = 0, i2 = 0;
+    if (used <= 7u ||
+        flowcal_refine(flow, n, mask, Tc, kappa2, FLOWCAL_MODEL_FREE, FLOWCAL_R(0),
+                       opt->max_iterations, opt->tolerance, &kf, NULL, &cf,
+                       &i1) != FLOWCAL_OK) {
+        return; /* the free answer stands */
+    }
+    kz = kf;
+    kz.fdot = 0;
+    if (flowcal_refine(flow, n, mask, Tc, kappa2, FLOWCAL_MODEL_FIXED_FOCAL, FLOWCAL_R(0),
+                       opt->max_iterations, opt->tolerance, &kz, NULL, &cz,
+                       &i2) != FLOWCAL_OK) {
+        return;
+    }
+    *iterations += i1 + i2;
+    s2 = FLOWCAL_R(2) * cf / (flowcal_real)(used - 7u);
+    if (FLOWCAL_R(2) * (cz - cf) < s2 * FLOWCAL_LOG((flowcal_real)used)) {
+        *key = kz;
+        *model = FLOWCAL_MODEL_FIXED_FOCAL;
+    }
+}
+
 /* Steps of IRLS after J1. With the refinement after it the fit only has to seed the
  * closed form: a few steps do that, and the refinement minimises the same Sampson
  * distances over theta; without it, IRLS to convergence. */
@@ -232,7 +274,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     uintptr_t base;
     size_t need, i, pad;
     flowcal_real sd[6] = {0, 0, 0, 0, 0, 0};
-    int mask_set = 0, refined = 0, robust_ok;
+    int mask_set = 0, refined = 0, robust_ok, auto_model;
     uint32_t samples = 0, iterations = 0, refine_it = 0;
 
     if (result == NULL) {
@@ -251,6 +293,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     result->omega_sigma[2] = 0;
     result->v_dir_sigma = 0;
     result->refine_iterations = 0;
+    result->model = (opt_in != NULL) ? opt_in->model : FLOWCAL_MODEL_AUTO;
     if (flow == NULL) {
         return FLOWCAL_ERR_BAD_ARG;
     }
@@ -260,6 +303,10 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         flowcal_options_init(&opt);
     }
     st = check_options(&opt);
+    auto_model = (opt.model == FLOWCAL_MODEL_AUTO);
+    if (auto_model) {
+        opt.model = FLOWCAL_MODEL_FREE; /* until choose_model() has looked */
+    }
     if (st == FLOWCAL_OK && n < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_POINTS;
     }
@@ -402,6 +449,9 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              opt.inlier_k * opt.inlier_k * sigma_c * sigma_c, scratch, mask);
         }
     }
+    if (st == FLOWCAL_OK && opt.refine && auto_model) {
+        choose_model(flow, n, mask, &Tc, &opt, ks2, &key, &opt.model, &refine_it);
+    }
     if (st == FLOWCAL_OK && opt.refine) {
         uint32_t it = 0;
         st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it);
@@ -441,6 +491,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     result->samples = samples;
     result->iterations = iterations;
     result->refine_iterations = refine_it;
+    result->model = opt.model;
     result->status = st;
     if (mask_set) {
         /* what the robust step found, even when a later stage failed */

@@ -41,6 +41,8 @@ static double focal_error(const flowcal_flow *fl, size_t n, const scene *s,
     flowcal_options_init(&opt);
     opt.cx = (flowcal_real)s->cx;
     opt.cy = (flowcal_real)s->cy;
+    opt.model = FLOWCAL_MODEL_FREE; /* the scenes zoom (fdot = 1% of f per frame), and
+                                     * the bound is the zooming model's */
     opt.estimator = est;
     opt.robust = robust;
     opt.refine = refine;

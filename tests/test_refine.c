@@ -272,6 +272,60 @@ static void test_reduced_models(void **state)
     assert_true(ev[2] <= ev[1] && ev[1] <= ev[0]);
 }
 
+/* FLOWCAL_MODEL_AUTO against the model that holds, over 150 scenes each: fdot = 0
+ * (a prime lens), a 1%-per-frame zoom (scene_random's) and a 5% one. Printed: how
+ * often it keeps fdot, and its RMS f error against the true model's. */
+static void auto_case(double fdot_scale, double *free_share, double *ratio)
+{
+    uint64_t seed = 0;
+    double e_auto = 0, e_true = 0;
+    int count = 0, kept = 0;
+    while (count < 150) {
+        scene s;
+        double sd[6], a, t;
+        flowcal_result ra, rt;
+        next_scene(&seed, 0.1, fdot_scale, &s, sd);
+        scene_flow(&s, N, g_flow, NULL, NULL);
+        if (solve(&s, FLOWCAL_MODEL_AUTO, 0, &ra) != FLOWCAL_OK ||
+            solve(&s, fdot_scale == 0 ? FLOWCAL_MODEL_FIXED_FOCAL : FLOWCAL_MODEL_FREE, 0,
+                  &rt) != FLOWCAL_OK) {
+            continue;
+        }
+        assert_true(ra.model == FLOWCAL_MODEL_FREE || ra.model == FLOWCAL_MODEL_FIXED_FOCAL);
+        assert_true(ra.model == FLOWCAL_MODEL_FREE || (ra.calib.fdot == 0 && ra.fdot_sigma == 0));
+        kept += ra.model == FLOWCAL_MODEL_FREE;
+        a = rel_err(ra.calib.f, s.f);
+        t = rel_err(rt.calib.f, s.f);
+        e_auto += a * a;
+        e_true += t * t;
+        count++;
+    }
+    *free_share = (double)kept / count;
+    *ratio = sqrt(e_auto / e_true);
+    print_message("auto, fdot %.0f%% of f per frame: fdot kept in %.0f%% of %d scenes; RMS f "
+                  "error %.3f x the true model's\n", 100 * 0.01 * fdot_scale,
+                  100 * *free_share, count, *ratio);
+}
+
+static void test_auto_model(void **state)
+{
+    double share, ratio;
+    (void)state;
+    /* A prime lens gets the constant-focal answer (measured: fdot kept in 3% of the
+     * scenes, 1.05x the fixed model's error), a zoom keeps fdot (5% and 1% per frame:
+     * 100%, 1.00x; the 1% case is printed only). With fewer inliers the test has less
+     * power: on test_accuracy's scenes with 20% outliers (n = 150) AUTO gave 1.15x the
+     * zooming model's RMS error, 25% and 45% 1.28x and 1.30x (the price of the choice
+     * for a slowly zooming camera; those tests hold the model at FREE). */
+    auto_case(0, &share, &ratio);
+    assert_true(share <= 0.15);
+    assert_below(ratio, 1.10);
+    auto_case(5, &share, &ratio);
+    assert_true(share >= 0.9);
+    assert_below(ratio, 1.10);
+    auto_case(1, &share, &ratio);
+}
+
 static void test_model_options(void **state)
 {
     flowcal_options opt;
@@ -283,7 +337,7 @@ static void test_model_options(void **state)
     s.noise_vel = 0.1;
     scene_flow(&s, N, g_flow, NULL, NULL);
     flowcal_options_init(&opt);
-    assert_int_equal(opt.model, FLOWCAL_MODEL_FREE);
+    assert_int_equal(opt.model, FLOWCAL_MODEL_AUTO);
     assert_int_equal(opt.refine, 1);
     opt.model = FLOWCAL_MODEL_FIXED_FOCAL;
     opt.refine = 0; /* the closed form cannot hold fdot = 0 */
@@ -297,7 +351,7 @@ static void test_model_options(void **state)
     opt.focal = (flowcal_real)NAN;
     assert_int_equal(flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &r, NULL, NULL,
                                    NULL), FLOWCAL_ERR_NONFINITE);
-    opt.model = (flowcal_model)3;
+    opt.model = (flowcal_model)4;
     opt.focal = 500;
     assert_int_equal(flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &r, NULL, NULL,
                                    NULL), FLOWCAL_ERR_BAD_ARG);
@@ -408,6 +462,7 @@ int main(void)
         cmocka_unit_test(test_sigma_grows),
         cmocka_unit_test(test_focal_undetermined),
         cmocka_unit_test(test_reduced_models),
+        cmocka_unit_test(test_auto_model),
         cmocka_unit_test(test_model_options),
         cmocka_unit_test(test_fusion),
         cmocka_unit_test(test_fusion_restart_and_input),

@@ -67,7 +67,9 @@ static void usage_solve(FILE *fp)
           "JSON object on one line: status, f, fdot, omega, v_dir, their standard\n"
           "deviations f_sigma, fdot_sigma, omega_sigma, v_dir_sigma_deg (null where the\n"
           "data do not fix them), n, n_inliers, sigma_px, samples, iterations,\n"
-          "refine_iterations (estimates null on failure).\n"
+          "refine_iterations (estimates null on failure), and model: the camera model\n"
+          "of the answer (\"free\" or \"fixed_focal\", chosen from the flow unless one\n"
+          "is asked for; \"known_focal\" with --focal).\n"
           "\n"
           "  --pp CX,CY             principal point in pixels (required)\n"
           "  --points OUT.csv       write X,Y,Z,depth,inlier per sample (|v| = 1)\n"
@@ -79,6 +81,7 @@ static void usage_solve(FILE *fp)
           "  --confidence P         chance of one clean sample, 0.5..0.9999 (default 0.95)\n"
           "  --noise-ratio K        sigma(velocity)/sigma(position), > 0 (default 1)\n"
           "  --fixed-focal          f unknown but constant (fdot = 0)\n"
+          "  --zoom                 f and fdot unknown (a zooming camera)\n"
           "  --focal F              f known, F pixels: ego-motion only (fdot = 0)\n"
           "  --no-refine            the closed form of the paper, without the\n"
           "                         Levenberg-Marquardt refinement (no sigmas)\n"
@@ -406,6 +409,14 @@ static void print_json(const char *status, size_t line, const flowcal_result *r,
     json_count(r, r != NULL ? (size_t)r->iterations : 0u);
     fputs(", \"refine_iterations\": ", stdout);
     json_count(r, r != NULL ? (size_t)r->refine_iterations : 0u);
+    fputs(", \"model\": ", stdout);
+    if (r != NULL && (unsigned)r->model <= (unsigned)FLOWCAL_MODEL_AUTO) {
+        static const char *const names[4] = {"\"free\"", "\"fixed_focal\"",
+                                             "\"known_focal\"", "\"auto\""};
+        fputs(names[r->model], stdout);
+    } else {
+        fputs("null", stdout);
+    }
     fputs("}\n", stdout);
 }
 
@@ -497,6 +508,8 @@ static int cmd_solve(int argc, char **argv)
             opt.refine = 0;
         } else if (strcmp(a, "--fixed-focal") == 0) {
             opt.model = FLOWCAL_MODEL_FIXED_FOCAL;
+        } else if (strcmp(a, "--zoom") == 0) {
+            opt.model = FLOWCAL_MODEL_FREE;
         } else if ((m = opt_value(argc, argv, &i, "--focal", &val)) != 0) {
             flowcal_real f = 0;
             if (m < 0 || !parse_real(val, &f) || !(f > 0)) {

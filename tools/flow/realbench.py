@@ -107,7 +107,8 @@ RS_READOUT = 0.020        # s, as run_tum.RS_READOUT (Kinect v1 colour camera)
 STEPS = (1, 2, 3)
 EXTRACT_VERSION = 1       # bump when the extraction code in this file changes
 METHODS = ("default", "fixed-focal", "poselib")
-FLOWCAL_ARGS = {"default": {}, "fixed-focal": {"model": "fixed_focal"}}   # flowcal.solve
+FLOWCAL_ARGS = {"default": {}, "free": {"model": "free"},
+                "fixed-focal": {"model": "fixed_focal"}}   # flowcal.solve
 GROUP_TITLES = {
     "tum": "TUM fr1/desk, plain flow (15 flows, steps 1-3)",
     "tum-rs": "TUM fr1/desk, rolling-shutter corrected 20 ms (15 flows)",
@@ -798,6 +799,8 @@ def compare_md(old, new):
             if o is None:
                 continue
             for m in FLOWCAL_ARGS:
+                if m not in r:
+                    continue
                 a, b = o.get(m, {}), r[m]
                 da = a.get("f_err") if a.get("ok") else None
                 db = b.get("f_err") if b.get("ok") else None

@@ -70,6 +70,7 @@ def as_record(res) -> dict:
         "sigma_px": _num(res.sigma) if ok else None,
         "samples": res.samples, "iterations": res.iterations,
         "refine_iterations": res.refine_iterations,
+        "model": res.model.name.lower() if ok else None,
         "_inliers": res.inliers, "_depths": res.depths, "_points": res.points}
 
 

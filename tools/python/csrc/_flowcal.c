@@ -570,6 +570,7 @@ PyMODINIT_FUNC PyInit__flowcal(void)
         PyModule_AddIntConstant(m, "MODEL_FREE", (long)FLOWCAL_MODEL_FREE) < 0 ||
         PyModule_AddIntConstant(m, "MODEL_FIXED_FOCAL", (long)FLOWCAL_MODEL_FIXED_FOCAL) < 0 ||
         PyModule_AddIntConstant(m, "MODEL_KNOWN_FOCAL", (long)FLOWCAL_MODEL_KNOWN_FOCAL) < 0 ||
+        PyModule_AddIntConstant(m, "MODEL_AUTO", (long)FLOWCAL_MODEL_AUTO) < 0 ||
         PyModule_AddIntConstant(m, "EST_J1", (long)FLOWCAL_EST_J1) < 0 ||
         PyModule_AddIntConstant(m, "EST_IRLS", (long)FLOWCAL_EST_IRLS) < 0 ||
         PyModule_AddIntConstant(m, "EST_IRLS_PAPER", (long)FLOWCAL_EST_IRLS_PAPER) < 0 ||

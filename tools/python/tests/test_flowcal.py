@@ -304,10 +304,10 @@ def test_status_enum_matches_status_str():
 
 def test_enums_and_constants():
     assert flowcal.REAL == "double" and flowcal.MIN_POINTS == 8
-    assert [m.name for m in flowcal.Model] == ["FREE", "FIXED_FOCAL", "KNOWN_FOCAL"]
+    assert [m.name for m in flowcal.Model] == ["FREE", "FIXED_FOCAL", "KNOWN_FOCAL", "AUTO"]
     d = flowcal.default_options()
     assert d["seed"] == 1 and d["robust"] is True and d["noise_ratio"] == 1.0
-    assert d["model"] == flowcal.Model.FREE and d["estimator"] == flowcal.Estimator.IRLS
+    assert d["model"] == flowcal.Model.AUTO and d["estimator"] == flowcal.Estimator.IRLS
     assert flowcal.__version__.count(".") == 2
 
 

@@ -88,6 +88,7 @@ class Model(enum.IntEnum):
     FREE = _flowcal.MODEL_FREE                 # f and fdot unknown (zooming camera)
     FIXED_FOCAL = _flowcal.MODEL_FIXED_FOCAL   # f unknown, fdot = 0
     KNOWN_FOCAL = _flowcal.MODEL_KNOWN_FOCAL   # f given (focal=...): ego-motion only
+    AUTO = _flowcal.MODEL_AUTO                 # FREE or FIXED_FOCAL as the flow says
 
 
 class Estimator(enum.IntEnum):
@@ -231,7 +232,7 @@ def workspace_size(n, **options):
     return _flowcal.workspace_size(int(n), options or None)
 
 
-def solve(points, flows, principal_point, *, model="free", focal=None, robust=True,
+def solve(points, flows, principal_point, *, model="auto", focal=None, robust=True,
           seed=1, noise_ratio=1.0, estimator=None, outlier_fraction=None,
           confidence=None, adaptive=None, max_samples=None, inlier_k=None,
           reclassify=None, refine=None, max_iterations=None, tolerance=None,
@@ -242,8 +243,9 @@ def solve(points, flows, principal_point, *, model="free", focal=None, robust=Tr
     unit time) at those positions; principal_point: (cx, cy) in pixels. Any array-like
     of real numbers (converted to float64; the inputs are never modified).
 
-    model: 'free' (f and fdot unknown), 'fixed_focal' (fdot = 0) or 'known_focal'
-    (then focal= gives f in pixels; ego-motion only). robust: LMedS with outlier
+    model: 'auto' (the default: fdot = 0 unless the flow asks for a zoom; the Result's
+    model says which), 'free' (f and fdot unknown), 'fixed_focal' (fdot = 0) or
+    'known_focal' (then focal= gives f in pixels; ego-motion only). robust: LMedS with outlier
     rejection (default) or a fit of every point. seed: the LMedS seed (same seed, same
     answer). noise_ratio: sigma(velocity) / sigma(position). The other options are the
     fields of flowcal_options of the same name (None: the library's default, see
