@@ -24,6 +24,7 @@ endif()
 
 set(FLOWCAL_SOURCES
   src/pair.c
+  src/rolling_shutter.c
   src/normalize.c
   src/normal_matrix.c
   src/jacobi.c

@@ -166,6 +166,22 @@ typedef struct flowcal_options {
                                      (needed by FLOWCAL_MODEL_FIXED_FOCAL and
                                      _KNOWN_FOCAL to hold fdot = 0, so 0 there is
                                      BAD_ARG) */
+    /* The camera's shutter. */
+    flowcal_real line_delay;      /* rolling shutter: time between the readout of one
+                                     row and the next, in the flow's time unit per row
+                                     (seconds per row for flow in px/s, frames per row
+                                     for px/frame: readout time / rows, e.g. 0.020 s /
+                                     480 = 4.17e-5); > 0 when row y + 1 is read after
+                                     row y (top to bottom, the usual CMOS order), < 0
+                                     when the sensor reads bottom to top (a camera
+                                     mounted upside down); finite. 0 (default): global
+                                     shutter. When not 0, each velocity is divided by
+                                     1 + line_delay * v before anything else (exact for
+                                     a camera whose velocities are constant over the
+                                     readout; src/rolling_shutter.c); the positions are
+                                     used as given, and the results (velocities,
+                                     depths) are those of the global-shutter camera.
+                                     The workspace grows by n flow samples. */
 } flowcal_options;
 
 /* Sets every option to its default. */
@@ -215,25 +231,32 @@ typedef struct flowcal_result {
 /* ---- Workspace -------------------------------------------------------------------- */
 
 /* Bytes of workspace flowcal_solve() needs for n samples: one real and one byte per
- * sample plus a fixed part, with room to align any pointer. Returns 0 when n is so
- * large that the size does not fit in size_t. opt may be NULL (defaults). */
+ * sample plus a fixed part, with room to align any pointer, and one flowcal_flow per
+ * sample more when opt->line_delay != 0 (the corrected copy of the flow). Returns 0
+ * when n is so large that the size does not fit in size_t. opt may be NULL
+ * (defaults). */
 size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
 
 /* The same bound at compile time, for a static buffer:
  *     static unsigned char work[FLOWCAL_WORKSPACE_SIZE(200)];
- * The fixed part is 256 bytes plus what the eigen-solver backend takes
- * (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for Jacobi, about 4 KB for LAPACKE). */
+ * or, with a rolling shutter (opt.line_delay != 0), FLOWCAL_WORKSPACE_SIZE_RS(200),
+ * which is enough for every option. The fixed part is 256 bytes plus what the
+ * eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
+ * Jacobi, about 4 KB for LAPACKE). */
 #define FLOWCAL_WORKSPACE_FIXED (256u + FLOWCAL_EIGEN_WORKSPACE)
 #define FLOWCAL_WORKSPACE_SIZE(n) \
     ((size_t)(n) * (sizeof(flowcal_real) + 1u) + FLOWCAL_WORKSPACE_FIXED)
+#define FLOWCAL_WORKSPACE_SIZE_RS(n) \
+    (FLOWCAL_WORKSPACE_SIZE(n) + (size_t)(n) * sizeof(flowcal_flow))
 
 /* ---- The pipeline ------------------------------------------------------------------ */
 
 /*
  * Estimates pi(C, W), the key parameters and (optionally) the structure from n flow
- * samples: normalise -> LMedS over seven-point samples with local optimisation, on at
- * most 256 of the samples, then the inliers among all n (if opt->robust) -> J1 and IRLS
- * on the inliers (eq. 13 enforced) -> calibrate in closed
+ * samples: the rolling-shutter correction of the velocities (if opt->line_delay != 0,
+ * into the workspace) -> normalise -> LMedS over seven-point samples with local
+ * optimisation, on at most 256 of the samples, then the inliers among all n (if
+ * opt->robust) -> J1 and IRLS on the inliers (eq. 13 enforced) -> calibrate in closed
  * form (eqs. 15-17) -> refine (f, fdot, omega, v) by Levenberg-Marquardt with Tukey's
  * loss over all samples, from the robust fit and from the plain fit on all samples,
  * the lower cost winning (if opt->refine) -> choose the sign of v that puts the scene

@@ -1,8 +1,8 @@
 /*
  * flowcal_internal.h - the stages of the pipeline and what passes between them.
  * Not installed. Each stage lives in the .c file named after it; data flows one way:
- *   normalize -> lmeds (seven_point, cubic) -> irls (normal_matrix, jacobi, constraint)
- *   -> calibrate -> refine -> reconstruct, joined by solve.c; robust.c (select and the
+ *   [rolling_shutter ->] normalize -> lmeds (seven_point, cubic) -> irls (normal_matrix,
+ *   jacobi, constraint) -> calibrate -> refine -> reconstruct, joined by solve.c; robust.c (select and the
  *   robust scale) is used by normalize, lmeds and solve and uses none of them.
  */
 #ifndef FLOWCAL_INTERNAL_H
@@ -45,6 +45,14 @@ void flowcal_cw_from_mat(const flowcal_real C[9], const flowcal_real W[9],
 /* The pair for coordinates m = H^-1 m' : C' = H^T C H, W' = wscale H^T W H. */
 void flowcal_cw_transform(const flowcal_cw *cw, const flowcal_real H[9],
                           flowcal_real wscale, flowcal_cw *out);
+
+/* ---- rolling_shutter.c: rolling-shutter flow to global-shutter flow ---- */
+
+/* out[i] = in[i] with the velocity divided by 1 + line_delay v (Zhuang, Cheong and Lee,
+ * ICCV 2017, constant velocity); in and out may not overlap. NONFINITE if a result
+ * overflows. */
+flowcal_status flowcal_rolling_shutter(const flowcal_flow *in, size_t n,
+                                       flowcal_real line_delay, flowcal_flow *out);
 
 /* ---- normalize.c: Hartley normalisation of positions and velocities ---- */
 

@@ -5,6 +5,9 @@
  * x86 instructions at n = 200 / 1000 (25% outliers, mean of seeds 1..7, one robust
  * solve each: bench/run.sh's callgrind step):
  *
+ *   0. rolling shutter (opt->line_delay != 0 only):     1 pass (a division per
+ *      the velocities into a copy in the workspace        sample)
+ *      (rolling_shutter.c)
  *   1. normalise (all samples)                          2 passes + a select
  *   2. LMedS over seven-point samples (lmeds.c), on at  3.8 M / 4.0 M
  *      most 256 samples of a scattered walk: each candidate scored with a preemptive
@@ -77,16 +80,21 @@ void flowcal_options_init(flowcal_options *opt)
     opt->model = FLOWCAL_MODEL_FREE;
     opt->focal = 0;
     opt->refine = 1;
+    opt->line_delay = 0;
 }
 
 size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
 {
-    (void)opt; /* every option needs the same: n distances, an n-byte mask and the
-                * eigen-solver's arrays (in FLOWCAL_WORKSPACE_FIXED) */
-    if (n > (SIZE_MAX - FLOWCAL_WORKSPACE_FIXED) / (sizeof(flowcal_real) + 1u)) {
+    /* n distances, an n-byte mask and the eigen-solver's arrays (in
+     * FLOWCAL_WORKSPACE_FIXED); with a rolling shutter, the corrected flow as well */
+    size_t per = sizeof(flowcal_real) + 1u;
+    if (opt != NULL && opt->line_delay != 0) {
+        per += sizeof(flowcal_flow);
+    }
+    if (n > (SIZE_MAX - FLOWCAL_WORKSPACE_FIXED) / per) {
         return 0;
     }
-    return FLOWCAL_WORKSPACE_SIZE(n);
+    return n * per + FLOWCAL_WORKSPACE_FIXED;
 }
 
 static flowcal_status check_options(const flowcal_options *o)
@@ -95,7 +103,7 @@ static flowcal_status check_options(const flowcal_options *o)
         !FLOWCAL_ISFINITE(o->noise_ratio) || !FLOWCAL_ISFINITE(o->tolerance) ||
         !FLOWCAL_ISFINITE(o->degeneracy_tol) || !FLOWCAL_ISFINITE(o->outlier_fraction) ||
         !FLOWCAL_ISFINITE(o->confidence) || !FLOWCAL_ISFINITE(o->inlier_k) ||
-        !FLOWCAL_ISFINITE(o->focal)) {
+        !FLOWCAL_ISFINITE(o->focal) || !FLOWCAL_ISFINITE(o->line_delay)) {
         return FLOWCAL_ERR_NONFINITE;
     }
     if ((unsigned)o->estimator > (unsigned)FLOWCAL_EST_IRLS_PAPER ||
@@ -281,15 +289,27 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         return st;
     }
 
-    /* Carve the workspace: n aligned reals, then the n-byte mask, then the
-     * eigen-solver's FLOWCAL_EIGEN_WORKSPACE bytes (none for Jacobi; it aligns them
-     * itself). The size already holds the padding (FLOWCAL_WORKSPACE_FIXED >= 256 >=
-     * alignment). */
+    /* Carve the workspace: n aligned reals, with a rolling shutter n flow samples,
+     * then the n-byte mask, then the eigen-solver's FLOWCAL_EIGEN_WORKSPACE bytes (none
+     * for Jacobi; it aligns them itself). The size already holds the padding
+     * (FLOWCAL_WORKSPACE_FIXED >= 256 >= alignment). */
     base = (uintptr_t)work;
     pad = (size_t)((sizeof(flowcal_real) - base % sizeof(flowcal_real)) %
                    sizeof(flowcal_real));
     scratch = (flowcal_real *)(void *)((unsigned char *)work + pad);
     mask = (uint8_t *)(void *)(scratch + n);
+    if (opt.line_delay != 0) {
+        /* A rolling shutter's velocities made a global shutter's (rolling_shutter.c),
+         * into the workspace: every stage from here reads the corrected copy. */
+        flowcal_flow *rs = (flowcal_flow *)(void *)(scratch + n);
+        mask = (uint8_t *)(void *)(rs + n);
+        st = flowcal_rolling_shutter(flow, n, opt.line_delay, rs);
+        if (st != FLOWCAL_OK) {
+            result->status = st;
+            return st;
+        }
+        flow = rs;
+    }
     cx.flow = flow;
     cx.n = n;
     cx.opt = &opt;

@@ -72,6 +72,14 @@ check_json fixed-focal 0 '"fdot": 0, ' "$T/d.csv" --fixed-focal
 check_json known-focal 0 '"f": 800, "fdot": 0, ' "$T/d.csv" --focal 800
 check_json no-refine 0 '"f_sigma": null' "$T/d.csv" --no-refine
 check bad-focal 2 "" -- "$F" solve --pp 330,250 --focal -3 "$T/d.csv"
+# the rolling shutter's line delay: 0 is the global shutter (the same answer), a value
+# changes the velocities, NaN and text are usage errors
+check_json line-delay-0 0 '"status": "ok"' "$T/d.csv" --line-delay 0
+cmp -s "$T/out" "$T/solve.json" || { echo "FAIL line-delay-0: differs"; fails=$((fails + 1)); }
+check_json line-delay 0 '"status": "ok"' "$T/d.csv" --line-delay 1e-4
+cmp -s "$T/out" "$T/solve.json" && { echo "FAIL line-delay: no effect"; fails=$((fails + 1)); }
+check bad-line-delay 2 "" -- "$F" solve --pp 330,250 --line-delay nan "$T/d.csv"
+check bad-line-delay-text 2 "" -- "$F" solve --pp 330,250 --line-delay 1ms "$T/d.csv"
 # fuse: JSON lines of solves, and F,F_SIGMA lines; a wild confident frame is rejected
 for s in 1 2 3; do "$F" solve --pp 330,250 --seed $s "$T/d.csv"; done >"$T/frames.json"
 check fuse-json 0 '"status": "ok", "f": [0-9.]*, "f_sigma": [0-9.]*, "frames": 3' -- \

@@ -78,6 +78,12 @@ static void usage_solve(FILE *fp)
           "  --outlier-fraction E   assumed outlier share, 0..0.9 (default 0.2)\n"
           "  --confidence P         chance of one clean sample, 0.5..0.9999 (default 0.95)\n"
           "  --noise-ratio K        sigma(velocity)/sigma(position), > 0 (default 1)\n"
+          "  --line-delay T         rolling shutter: time from one row's readout to the\n"
+          "                         next's, in the time unit of u,v (s per row for px/s,\n"
+          "                         frames per row for px/frame: readout time / rows);\n"
+          "                         > 0 top to bottom, < 0 bottom to top (default 0:\n"
+          "                         global shutter). The velocities are corrected\n"
+          "                         (Zhuang, Cheong and Lee, ICCV 2017), not the positions\n"
           "  --fixed-focal          f unknown but constant (fdot = 0)\n"
           "  --focal F              f known, F pixels: ego-motion only (fdot = 0)\n"
           "  --no-refine            the closed form of the paper, without the\n"
@@ -565,6 +571,12 @@ static int cmd_solve(int argc, char **argv)
                 return bad_value(cmd, "--noise-ratio", val, "a number > 0");
             }
             opt.noise_ratio = k;
+        } else if ((m = opt_value(argc, argv, &i, "--line-delay", &val)) != 0) {
+            flowcal_real g = 0;
+            if (m < 0 || !parse_real(val, &g)) {
+                return bad_value(cmd, "--line-delay", val, "a number (time per row)");
+            }
+            opt.line_delay = g;
         } else {
             return usage_error(cmd, "unknown option '%s'", a);
         }
