@@ -131,7 +131,8 @@ static int get_enum(const char *name, PyObject *o, long *out)
     X(reclassify, bool, int, (int))                                                       \
     X(model, enum, long, (flowcal_model))                                                 \
     X(focal, real, double, (flowcal_real))                                                \
-    X(refine, bool, int, (int))
+    X(refine, bool, int, (int))                                                           \
+    X(line_delay, real, double, (flowcal_real))
 
 static int set_option(flowcal_options *opt, const char *key, PyObject *value)
 {

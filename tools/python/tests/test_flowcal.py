@@ -55,6 +55,23 @@ def test_exact_flow_reduced_models():
     np.testing.assert_allclose(r.v_dir, sc.v_dir, atol=1e-8)
 
 
+def test_rolling_shutter_line_delay():
+    # the flow a rolling shutter measures (row y read g later than row y - 1): each
+    # velocity is the true one times 1 + g v_measured; line_delay=g undoes it exactly,
+    # without it f is off; the workspace grows by n flow samples only with it
+    sc = make_scene(seed=5, n=80, fdot=0.0)
+    g = 2e-3
+    measured = sc.flows / (1 - g * sc.flows[:, 1:2])
+    r = flowcal.solve(sc.points, measured, sc.pp, line_delay=g)
+    assert r.ok and abs(r.f - sc.f) / sc.f < 1e-6
+    np.testing.assert_allclose(r.omega, sc.omega, atol=1e-8)
+    r0 = flowcal.solve(sc.points, measured, sc.pp)
+    assert not r0.ok or abs(r0.f - sc.f) / sc.f > 1e-3
+    assert flowcal.workspace_size(80, line_delay=g) == flowcal.workspace_size(80) + 80 * 32
+    with pytest.raises(ValueError, match="line_delay must be finite"):
+        flowcal.solve(sc.points, measured, sc.pp, line_delay=math.inf)
+
+
 def test_inputs_any_real_dtype_and_layout_and_untouched():
     sc = make_scene(seed=4)
     pts = np.asfortranarray(sc.points)          # not C-contiguous

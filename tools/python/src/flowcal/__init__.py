@@ -235,7 +235,7 @@ def solve(points, flows, principal_point, *, model="free", focal=None, robust=Tr
           seed=1, noise_ratio=1.0, estimator=None, outlier_fraction=None,
           confidence=None, adaptive=None, max_samples=None, inlier_k=None,
           reclassify=None, refine=None, max_iterations=None, tolerance=None,
-          degeneracy_tol=None, check=False):
+          degeneracy_tol=None, line_delay=None, check=False):
     """Focal length, its rate, ego-motion and depths from one optical-flow field.
 
     points: N x 2 image positions (pixels); flows: N x 2 image velocities (pixels per
@@ -245,7 +245,9 @@ def solve(points, flows, principal_point, *, model="free", focal=None, robust=Tr
     model: 'free' (f and fdot unknown), 'fixed_focal' (fdot = 0) or 'known_focal'
     (then focal= gives f in pixels; ego-motion only). robust: LMedS with outlier
     rejection (default) or a fit of every point. seed: the LMedS seed (same seed, same
-    answer). noise_ratio: sigma(velocity) / sigma(position). The other options are the
+    answer). noise_ratio: sigma(velocity) / sigma(position). line_delay: a rolling
+    shutter's time per row in the flows' time unit (> 0 top to bottom; 0 or None: global
+    shutter), as in flowcal.h. The other options are the
     fields of flowcal_options of the same name (None: the library's default, see
     default_options()); estimator is 'irls', 'j1' or 'irls_paper'.
 
@@ -281,7 +283,7 @@ def solve(points, flows, principal_point, *, model="free", focal=None, robust=Tr
         "outlier_fraction": outlier_fraction, "confidence": confidence,
         "adaptive": adaptive, "max_samples": max_samples, "inlier_k": inlier_k,
         "reclassify": reclassify, "refine": refine, "max_iterations": max_iterations,
-        "tolerance": tolerance, "degeneracy_tol": degeneracy_tol,
+        "tolerance": tolerance, "degeneracy_tol": degeneracy_tol, "line_delay": line_delay,
     }
     n = pts.shape[0]
     # Every buffer is private to this call: the flow as the C struct array (x, y, u, v),
