@@ -279,6 +279,30 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              flowcal_result *result, uint8_t *inliers,
                              flowcal_real *depth, flowcal_real *points);
 
+/* ---- Rolling shutter, for callers who hold more than the flow ------------------------- */
+
+/*
+ * The stage flowcal_solve() runs first when opt->line_delay != 0, callable alone:
+ * writes to out the flow of a global shutter from that of a rolling shutter whose row
+ * y is read line_delay (as opt->line_delay) after row y - 1.
+ *   accel NULL: each velocity divided by 1 + line_delay * v, the positions as given
+ *     (exact for a camera whose velocities are constant over the readout; this is what
+ *     opt->line_delay does; row0 is ignored).
+ *   accel 2n reals: each sample's image acceleration (ax, ay), pixels per unit time
+ *     squared, e.g. the second difference of its track over three frames. The velocity
+ *     is divided as above, then the sample is referred to the instant row row0 is read
+ *     (d = line_delay (y - row0): x -= d u, y -= d v, u -= d ax, v -= d ay, first order
+ *     in d), which also undoes a motion that changes within the readout (a hand-held
+ *     camera's). Solve out with line_delay = 0; the answer is the motion at that
+ *     instant. row0 = image height / 2 matches tools/flow's rolling_shutter_correct.
+ * out may be flow. NULL flow or out: FLOWCAL_ERR_BAD_ARG; NaN or Inf in the inputs, or
+ * a result that overflows: FLOWCAL_ERR_NONFINITE (out then partly written).
+ */
+FLOWCAL_CHECK_RETURN
+flowcal_status flowcal_rolling_shutter(const flowcal_flow *flow, const flowcal_real *accel,
+                                       size_t n, flowcal_real line_delay, flowcal_real row0,
+                                       flowcal_flow *out);
+
 /* ---- Stages, for callers who hold their own (C, W) ----------------------------------- */
 
 /*

@@ -46,13 +46,8 @@ void flowcal_cw_from_mat(const flowcal_real C[9], const flowcal_real W[9],
 void flowcal_cw_transform(const flowcal_cw *cw, const flowcal_real H[9],
                           flowcal_real wscale, flowcal_cw *out);
 
-/* ---- rolling_shutter.c: rolling-shutter flow to global-shutter flow ---- */
-
-/* out[i] = in[i] with the velocity divided by 1 + line_delay v (Zhuang, Cheong and Lee,
- * ICCV 2017, constant velocity); in and out may not overlap. NONFINITE if a result
- * overflows. */
-flowcal_status flowcal_rolling_shutter(const flowcal_flow *in, size_t n,
-                                       flowcal_real line_delay, flowcal_flow *out);
+/* ---- rolling_shutter.c: flowcal_rolling_shutter() (flowcal.h), the first stage of
+ * flowcal_solve() when opt->line_delay != 0 (accel NULL) ---- */
 
 /* ---- normalize.c: Hartley normalisation of positions and velocities ---- */
 

@@ -303,7 +303,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
          * into the workspace: every stage from here reads the corrected copy. */
         flowcal_flow *rs = (flowcal_flow *)(void *)(scratch + n);
         mask = (uint8_t *)(void *)(rs + n);
-        st = flowcal_rolling_shutter(flow, n, opt.line_delay, rs);
+        st = flowcal_rolling_shutter(flow, NULL, n, opt.line_delay, 0, rs);
         if (st != FLOWCAL_OK) {
             result->status = st;
             return st;
