@@ -453,7 +453,7 @@ static errs rms(errs sum, int count)
  * (measured 1.5x in f, 1.7x in omega, 1.5x in v_dir; what is left is second order in
  * the delay, d^2/2 of the velocity's third derivative, which would need the jerk; the
  * accelerations' noise adds nothing measurable); the factor alone is no answer here
- * (measured: 11-12 of 40 failed, RMS f error above 50%), so it must be at least 10x the
+ * (measured: 9-12 of 40 failed, RMS f error above 50%), so it must be at least 10x the
  * twin's. */
 #define ASCALE 0.3
 static void test_accel(void **state)
