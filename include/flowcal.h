@@ -290,13 +290,17 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
  *     opt->line_delay does; row0 is ignored).
  *   accel 2n reals: each sample's image acceleration (ax, ay), pixels per unit time
  *     squared, e.g. the second difference of its track over three frames. The velocity
- *     is divided as above, then the sample is referred to the instant row row0 is read
- *     (d = line_delay (y - row0): x -= d u, y -= d v, u -= d ax, v -= d ay, first order
- *     in d), which also undoes a motion that changes within the readout (a hand-held
- *     camera's). Solve out with line_delay = 0; the answer is the motion at that
- *     instant. row0 = image height / 2 matches tools/flow's rolling_shutter_correct.
- * out may be flow. NULL flow or out: FLOWCAL_ERR_BAD_ARG; NaN or Inf in the inputs, or
- * a result that overflows: FLOWCAL_ERR_NONFINITE (out then partly written).
+ *     is divided as above, then the sample is referred to the instant row row0 is read:
+ *     with d = line_delay (y - row0), x -= d u, y -= d v, u -= d ax, v -= d ay to first
+ *     order in d, plus the position's second-order term that the acceleration gives
+ *     (src/rolling_shutter.c). That also undoes a motion that changes within the
+ *     readout (a hand-held camera's). Solve out with line_delay = 0; the answer is the
+ *     motion at that instant. row0 = image height / 2 matches tools/flow's
+ *     rolling_shutter_correct.
+ * A sample with 1 + line_delay * v <= 1/2 (a vertical speed beyond the scan's: no
+ * static point) is copied as given. out may be flow. NULL flow or out:
+ * FLOWCAL_ERR_BAD_ARG; NaN or Inf in the inputs, or a result that overflows:
+ * FLOWCAL_ERR_NONFINITE (out is then partly written).
  */
 FLOWCAL_CHECK_RETURN
 flowcal_status flowcal_rolling_shutter(const flowcal_flow *flow, const flowcal_real *accel,
