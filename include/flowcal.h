@@ -171,6 +171,22 @@ typedef struct flowcal_options {
                                      (needed by FLOWCAL_MODEL_FIXED_FOCAL and
                                      _KNOWN_FOCAL to hold fdot = 0, so 0 there is
                                      BAD_ARG) */
+    /* The camera's shutter. */
+    flowcal_real line_delay;      /* rolling shutter: time between the readout of one
+                                     row and the next, in the flow's time unit per row
+                                     (seconds per row for flow in px/s, frames per row
+                                     for px/frame: readout time / rows, e.g. 0.020 s /
+                                     480 = 4.17e-5); > 0 when row y + 1 is read after
+                                     row y (top to bottom, the usual CMOS order), < 0
+                                     when the sensor reads bottom to top (a camera
+                                     mounted upside down); finite. 0 (default): global
+                                     shutter. When not 0, each velocity is divided by
+                                     1 + line_delay * v before anything else (exact for
+                                     a camera whose velocities are constant over the
+                                     readout; src/rolling_shutter.c); the positions are
+                                     used as given, and the results (velocities,
+                                     depths) are those of the global-shutter camera.
+                                     The workspace grows by n flow samples. */
 } flowcal_options;
 
 /* Sets every option to its default. */
@@ -223,25 +239,32 @@ typedef struct flowcal_result {
 /* ---- Workspace -------------------------------------------------------------------- */
 
 /* Bytes of workspace flowcal_solve() needs for n samples: one real and one byte per
- * sample plus a fixed part, with room to align any pointer. Returns 0 when n is so
- * large that the size does not fit in size_t. opt may be NULL (defaults). */
+ * sample plus a fixed part, with room to align any pointer, and one flowcal_flow per
+ * sample more when opt->line_delay != 0 (the corrected copy of the flow). Returns 0
+ * when n is so large that the size does not fit in size_t. opt may be NULL
+ * (defaults). */
 size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
 
 /* The same bound at compile time, for a static buffer:
  *     static unsigned char work[FLOWCAL_WORKSPACE_SIZE(200)];
- * The fixed part is 256 bytes plus what the eigen-solver backend takes
- * (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for Jacobi, about 4 KB for LAPACKE). */
+ * or, with a rolling shutter (opt.line_delay != 0), FLOWCAL_WORKSPACE_SIZE_RS(200),
+ * which is enough for every option. The fixed part is 256 bytes plus what the
+ * eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
+ * Jacobi, about 4 KB for LAPACKE). */
 #define FLOWCAL_WORKSPACE_FIXED (256u + FLOWCAL_EIGEN_WORKSPACE)
 #define FLOWCAL_WORKSPACE_SIZE(n) \
     ((size_t)(n) * (sizeof(flowcal_real) + 1u) + FLOWCAL_WORKSPACE_FIXED)
+#define FLOWCAL_WORKSPACE_SIZE_RS(n) \
+    (FLOWCAL_WORKSPACE_SIZE(n) + (size_t)(n) * sizeof(flowcal_flow))
 
 /* ---- The pipeline ------------------------------------------------------------------ */
 
 /*
  * Estimates pi(C, W), the key parameters and (optionally) the structure from n flow
- * samples: normalise -> LMedS over seven-point samples with local optimisation, on at
- * most 256 of the samples, then the inliers among all n (if opt->robust) -> J1 and IRLS
- * on the inliers (eq. 13 enforced) -> calibrate in closed
+ * samples: the rolling-shutter correction of the velocities (if opt->line_delay != 0,
+ * into the workspace) -> normalise -> LMedS over seven-point samples with local
+ * optimisation, on at most 256 of the samples, then the inliers among all n (if
+ * opt->robust) -> J1 and IRLS on the inliers (eq. 13 enforced) -> calibrate in closed
  * form (eqs. 15-17) -> refine (f, fdot, omega, v) by Levenberg-Marquardt with Tukey's
  * loss over all samples, from the robust fit and from the plain fit on all samples,
  * the lower cost winning (if opt->refine) -> choose the sign of v that puts the scene
@@ -263,6 +286,34 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              const flowcal_options *opt, void *work, size_t work_size,
                              flowcal_result *result, uint8_t *inliers,
                              flowcal_real *depth, flowcal_real *points);
+
+/* ---- Rolling shutter, for callers who hold more than the flow ------------------------- */
+
+/*
+ * The stage flowcal_solve() runs first when opt->line_delay != 0, callable alone:
+ * writes to out the flow of a global shutter from that of a rolling shutter whose row
+ * y is read line_delay (as opt->line_delay) after row y - 1.
+ *   accel NULL: each velocity divided by 1 + line_delay * v, the positions as given
+ *     (exact for a camera whose velocities are constant over the readout; this is what
+ *     opt->line_delay does; row0 is ignored).
+ *   accel 2n reals: each sample's image acceleration (ax, ay), pixels per unit time
+ *     squared, e.g. the second difference of its track over three frames. The velocity
+ *     is divided as above, then the sample is referred to the instant row row0 is read:
+ *     with d = line_delay (y - row0), x -= d u, y -= d v, u -= d ax, v -= d ay to first
+ *     order in d, plus the position's second-order term that the acceleration gives
+ *     (src/rolling_shutter.c). That also undoes a motion that changes within the
+ *     readout (a hand-held camera's). Solve out with line_delay = 0; the answer is the
+ *     motion at that instant. row0 = image height / 2 matches tools/flow's
+ *     rolling_shutter_correct.
+ * A sample with 1 + line_delay * v <= 1/2 (a vertical speed beyond the scan's: no
+ * static point) is copied as given. out may be flow. NULL flow or out:
+ * FLOWCAL_ERR_BAD_ARG; NaN or Inf in the inputs, or a result that overflows:
+ * FLOWCAL_ERR_NONFINITE (out is then partly written).
+ */
+FLOWCAL_CHECK_RETURN
+flowcal_status flowcal_rolling_shutter(const flowcal_flow *flow, const flowcal_real *accel,
+                                       size_t n, flowcal_real line_delay, flowcal_real row0,
+                                       flowcal_flow *out);
 
 /* ---- Stages, for callers who hold their own (C, W) ----------------------------------- */
 
