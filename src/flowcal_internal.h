@@ -252,6 +252,12 @@ flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
 /* Paper frame -> OpenCV frame: x_cv = diag(-1, -1, 1) x_paper (docs/method.md). */
 void flowcal_key_to_calibration(const flowcal_key *key, flowcal_calibration *calib);
 
+/* reconstruct.c: how many samples marked in use (all when NULL) calib (pixels, finite,
+ * f > 0) puts behind the camera (returned) and in front (*pos), v_dir as given. */
+size_t flowcal_depth_signs(const flowcal_flow *flow, size_t n, flowcal_real cx,
+                           flowcal_real cy, const uint8_t *use,
+                           const flowcal_calibration *calib, size_t *pos);
+
 /* Default of opt->degeneracy_tol for the real type. */
 flowcal_real flowcal_default_tol(void);
 

@@ -43,6 +43,39 @@ static flowcal_real depth_of(const flowcal_flow *s, flowcal_real cx, flowcal_rea
     return f * (vxp[0] * c[0] + vxp[1] * c[1] + vxp[2] * c[2]) / cc;
 }
 
+/* OpenCV frame -> paper frame, diag(-1, -1, 1). */
+static void paper_frame(const flowcal_calibration *calib, flowcal_real om[3],
+                        flowcal_real vp[3])
+{
+    om[0] = -calib->omega[0];
+    om[1] = -calib->omega[1];
+    om[2] = calib->omega[2];
+    vp[0] = -calib->v_dir[0];
+    vp[1] = -calib->v_dir[1];
+    vp[2] = calib->v_dir[2];
+}
+
+size_t flowcal_depth_signs(const flowcal_flow *flow, size_t n, flowcal_real cx,
+                           flowcal_real cy, const uint8_t *use,
+                           const flowcal_calibration *calib, size_t *pos)
+{
+    const flowcal_real tol = flowcal_default_tol();
+    flowcal_real om[3], vp[3];
+    size_t i, neg = 0;
+    paper_frame(calib, om, vp);
+    *pos = 0;
+    for (i = 0; i < n; i++) {
+        flowcal_real z;
+        if (use != NULL && use[i] == 0) {
+            continue;
+        }
+        z = depth_of(&flow[i], cx, cy, om, vp, calib->f, calib->fdot, tol);
+        *pos += (z > 0) ? 1u : 0u;
+        neg += (z < 0) ? 1u : 0u;
+    }
+    return neg;
+}
+
 flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,
                                    flowcal_real cx, flowcal_real cy,
                                    const uint8_t *use, flowcal_calibration *calib,
@@ -76,22 +109,8 @@ flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,
     if (!(f > 0)) {
         return FLOWCAL_ERR_BAD_ARG;
     }
-    /* OpenCV frame -> paper frame, diag(-1, -1, 1). */
-    om[0] = -calib->omega[0];
-    om[1] = -calib->omega[1];
-    om[2] = calib->omega[2];
-    vp[0] = -calib->v_dir[0];
-    vp[1] = -calib->v_dir[1];
-    vp[2] = calib->v_dir[2];
-    for (i = 0; i < n; i++) {
-        flowcal_real z;
-        if (use != NULL && use[i] == 0) {
-            continue;
-        }
-        z = depth_of(&flow[i], cx, cy, om, vp, f, fdot, tol);
-        pos += (z > 0) ? 1u : 0u;
-        neg += (z < 0) ? 1u : 0u;
-    }
+    paper_frame(calib, om, vp);
+    neg = flowcal_depth_signs(flow, n, cx, cy, use, calib, &pos);
     if (pos + neg == 0) {
         return FLOWCAL_ERR_NO_DEPTH;
     }

@@ -211,6 +211,25 @@ static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
     return st;
 }
 
+/* Inliers the key (calibration frame Tc) puts behind the camera, with the sign of v that
+ * puts the most in front (as flowcal_reconstruct() chooses it). */
+static size_t behind(const flowcal_flow *flow, size_t n, const uint8_t *mask,
+                     const flowcal_norm *Tc, const flowcal_key *key)
+{
+    flowcal_key k = *key;
+    flowcal_calibration c;
+    size_t pos = 0, neg;
+    int i;
+    k.f /= Tc->s;
+    k.fdot /= Tc->s * Tc->tau;
+    for (i = 0; i < 3; i++) {
+        k.omega[i] /= Tc->tau;
+    }
+    flowcal_key_to_calibration(&k, &c);
+    neg = flowcal_depth_signs(flow, n, Tc->mx, Tc->my, mask, &c, &pos);
+    return neg < pos ? neg : pos;
+}
+
 /*
  * FLOWCAL_MODEL_AUTO: fdot = 0 unless the flow asks for it. On the inliers, refine the
  * key to the least-squares minimum with fdot free and again with fdot held at 0: twice
@@ -221,7 +240,13 @@ static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
  * the same radial flow, so there the free fit gains little and the constant focal length
  * stands. (Tukey's costs over all samples instead let the constant-focal fit take in a
  * few outliers near the band and win: measured, 20% outliers, 1.36x the error of the
- * zooming model on zooming scenes.) *key and *model get the choice.
+ * zooming model on zooming scenes.) The confound also makes a wrong basin: the camera
+ * moving back while zooming in explains expanding flow too, with a zoom that model error
+ * makes "significant". A rigid scene lies in front of the camera, so a zoom whose answer
+ * puts more inliers behind it than the constant focal length does (beyond 2% + 2, for
+ * distant points whose depth sign is noise) is not taken (measured on TUM fr1/desk:
+ * 38 of 191 inliers behind for such an answer, v 171 degrees off, 0 with fdot = 0).
+ * *key and *model get the choice.
  */
 static void choose_model(const flowcal_flow *flow, size_t n, const uint8_t *mask,
                          const flowcal_norm *Tc, const flowcal_options *opt,
@@ -247,7 +272,8 @@ static void choose_model(const flowcal_flow *flow, size_t n, const uint8_t *mask
     }
     *iterations += i1 + i2;
     s2 = FLOWCAL_R(2) * cf / (flowcal_real)(used - 7u);
-    if (FLOWCAL_R(2) * (cz - cf) < s2 * FLOWCAL_LOG((flowcal_real)used)) {
+    if (FLOWCAL_R(2) * (cz - cf) < s2 * FLOWCAL_LOG((flowcal_real)used) ||
+        behind(flow, n, mask, Tc, &kf) > behind(flow, n, mask, Tc, &kz) + used / 50u + 2u) {
         *key = kz;
         *model = FLOWCAL_MODEL_FIXED_FOCAL;
     }
