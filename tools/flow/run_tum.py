@@ -62,9 +62,11 @@ STEPS = (1, 2, 3)
 # difference gives for independent position noise.
 CONFIGS = {
     "default": {},
-    "no-robust": {"robust": False},
+    # the plain fit of every sample with the zooming model: no LMedS and no model choice,
+    # so tests/real can hold it frame by frame
+    "no-robust": {"robust": False, "model": "free"},
     "kappa": {"noise_ratio": "KAPPA"},
-    "no-robust+kappa": {"robust": False, "noise_ratio": "KAPPA"},
+    "no-robust+kappa": {"robust": False, "noise_ratio": "KAPPA", "model": "free"},
     # TUM's focal length is constant: f unknown, fdot = 0 (FLOWCAL_MODEL_FIXED_FOCAL)
     "fixed-focal": {"model": "fixed_focal"},
 }
