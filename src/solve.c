@@ -23,9 +23,13 @@
  *      one, in epipole coordinates, Newton's Hessian near the minimum; the mask at
  *      inlier_k sigma; the normal equations on the mask for the standard deviations
  *      (refine.c)
- *   7. reconstruct: depths and the sign of v (§6)        1 pass
+ *   7. FLOWCAL_MODEL_AUTO (the default): a Wald test of  1-2 passes; when fdot = 0 is
+ *      fdot = 0 and the scene's side of the camera       chosen, one more refinement
+ *      (choose_fixed())                                   (3-30 LM iterations) + 1
+ *   8. reconstruct: depths and the sign of v (§6)        1 pass
  *
- * Total 8.0 M / 28.8 M (23.6 M / 114.5 M for the same seeds at cbff415).
+ * Total 8.5 M / 34.8 M with AUTO (the bench's scenes zoom, so mostly no second
+ * refinement), 8.0 M / 28.8 M with FLOWCAL_MODEL_FREE (23.6 M / 114.5 M at cbff415).
  */
 #include "flowcal_internal.h"
 
@@ -231,52 +235,52 @@ static size_t behind(const flowcal_flow *flow, size_t n, const uint8_t *mask,
 }
 
 /*
- * FLOWCAL_MODEL_AUTO: fdot = 0 unless the flow asks for it. On the inliers, refine the
- * key to the least-squares minimum with fdot free and again with fdot held at 0: twice
- * the rise of the cost over the residual variance is the likelihood-ratio statistic of
- * fdot = 0, chi^2 with one degree of freedom when the focal length is constant. It is
- * weighed against log(n) (Schwarz's BIC): a zoom must explain more than one more
- * parameter explains by chance, and more so as n grows. Forward motion and zoom explain
- * the same radial flow, so there the free fit gains little and the constant focal length
- * stands. (Tukey's costs over all samples instead let the constant-focal fit take in a
- * few outliers near the band and win: measured, 20% outliers, 1.36x the error of the
- * zooming model on zooming scenes.) The confound also makes a wrong basin: the camera
- * moving back while zooming in explains expanding flow too, with a zoom that model error
- * makes "significant". A rigid scene lies in front of the camera, so a zoom whose answer
- * puts more inliers behind it than the constant focal length does (beyond 2% + 2, for
- * distant points whose depth sign is noise) is not taken (measured on TUM fr1/desk:
- * 38 of 191 inliers behind for such an answer, v 171 degrees off, 0 with fdot = 0).
- * *key and *model get the choice.
+ * FLOWCAL_MODEL_AUTO: fdot = 0 unless the flow asks for it. Given the zooming model's
+ * answer key with its standard deviations sd (the normal equations on the inliers), the
+ * Wald statistic (fdot / sd_fdot)^2 of fdot = 0, chi^2 with one degree of freedom when
+ * the focal length is constant, is weighed against log n (Schwarz's BIC): a zoom must
+ * explain more than one more parameter explains by chance, and more so as n grows.
+ * Forward motion and zoom explain the same radial flow, so there sd_fdot is large and
+ * fdot = 0 stands. The confound also makes a wrong basin: the camera moving back while
+ * zooming in explains expanding flow too, with a zoom that model error makes
+ * "significant". A rigid scene lies in front of the camera, so a zoom whose answer puts
+ * more inliers behind it than the constant focal length does (beyond 2% + 2, for
+ * distant points whose depth sign is noise) is not taken either (measured on TUM
+ * fr1/desk: 38 of 191 inliers behind for such an answer, v 171 degrees off; 0 with
+ * fdot = 0). Returns 1 with the constant-focal answer in *kz (refined as the zooming
+ * one was: c2 > 0 Tukey over all samples, c2 = 0 least squares on the mask).
  */
-static void choose_model(const flowcal_flow *flow, size_t n, const uint8_t *mask,
-                         const flowcal_norm *Tc, const flowcal_options *opt,
-                         flowcal_real kappa2, flowcal_key *key, flowcal_model *model,
-                         uint32_t *iterations)
+static int choose_fixed(const flowcal_flow *flow, size_t n, const uint8_t *mask,
+                        const flowcal_norm *Tc, const flowcal_options *opt,
+                        flowcal_real kappa2, flowcal_real c2, const flowcal_key *key,
+                        const flowcal_real sd[6], flowcal_key *kz, uint32_t *iterations)
 {
-    flowcal_key kf = *key, kz;
-    flowcal_real cf = 0, cz = 0, s2;
     size_t used = count_marked(mask, n);
-    uint32_t i1 = 0, i2 = 0;
+    /* sd 0 with fdot != 0: exact flow, which fixes fdot; FLOWCAL_REAL_MAX: it does not */
+    flowcal_real z2 = (sd[1] >= FLOWCAL_REAL_MAX) ? FLOWCAL_R(0)
+                      : (sd[1] > 0)               ? (key->fdot / sd[1]) * (key->fdot / sd[1])
+                      : (key->fdot != 0)          ? FLOWCAL_REAL_MAX
+                                                  : FLOWCAL_R(0);
+    const size_t slack = used / 50u + 2u;
+    size_t back = 0;
+    uint32_t it = 0;
+    int test = z2 < FLOWCAL_LOG((flowcal_real)used);
+    if (!test) {
+        back = behind(flow, n, mask, Tc, key);
+        if (back <= slack) {
+            return 0; /* a significant zoom with the scene in front: no second refinement */
+        }
+    }
+    *kz = *key;
+    kz->fdot = 0;
     if (used <= 7u ||
-        flowcal_refine(flow, n, mask, Tc, kappa2, FLOWCAL_MODEL_FREE, FLOWCAL_R(0),
-                       opt->max_iterations, opt->tolerance, &kf, NULL, &cf,
-                       &i1) != FLOWCAL_OK) {
-        return; /* the free answer stands */
+        flowcal_refine(flow, n, (c2 > 0) ? NULL : mask, Tc, kappa2,
+                       FLOWCAL_MODEL_FIXED_FOCAL, c2, opt->max_iterations, opt->tolerance,
+                       kz, NULL, NULL, &it) != FLOWCAL_OK) {
+        return 0; /* the zooming answer stands */
     }
-    kz = kf;
-    kz.fdot = 0;
-    if (flowcal_refine(flow, n, mask, Tc, kappa2, FLOWCAL_MODEL_FIXED_FOCAL, FLOWCAL_R(0),
-                       opt->max_iterations, opt->tolerance, &kz, NULL, &cz,
-                       &i2) != FLOWCAL_OK) {
-        return;
-    }
-    *iterations += i1 + i2;
-    s2 = FLOWCAL_R(2) * cf / (flowcal_real)(used - 7u);
-    if (FLOWCAL_R(2) * (cz - cf) < s2 * FLOWCAL_LOG((flowcal_real)used) ||
-        behind(flow, n, mask, Tc, &kf) > behind(flow, n, mask, Tc, &kz) + used / 50u + 2u) {
-        *key = kz;
-        *model = FLOWCAL_MODEL_FIXED_FOCAL;
-    }
+    *iterations += it;
+    return test || back > behind(flow, n, mask, Tc, kz) + slack;
 }
 
 /* Steps of IRLS after J1. With the refinement after it the fit only has to seed the
@@ -302,7 +306,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     flowcal_norm Tc;
     flowcal_real ks2 = 0;
     flowcal_calibration calib;
-    flowcal_real *scratch, sigma = 0;
+    flowcal_real *scratch, sigma = 0, c2_lm = 0; /* the refinement's Tukey cutoff */
     flowcal_status st;
     uint8_t *mask;
     uintptr_t base;
@@ -339,7 +343,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     st = check_options(&opt);
     auto_model = (opt.model == FLOWCAL_MODEL_AUTO);
     if (auto_model) {
-        opt.model = FLOWCAL_MODEL_FREE; /* until choose_model() has looked */
+        opt.model = FLOWCAL_MODEL_FREE; /* until choose_fixed() has looked */
     }
     if (st == FLOWCAL_OK && n < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_POINTS;
@@ -494,14 +498,20 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             flowcal_classify(flow, n, &Tc, &kc, ks2,
                              opt.inlier_k * opt.inlier_k * sigma_c * sigma_c, scratch, mask);
         }
-    }
-    if (st == FLOWCAL_OK && opt.refine && auto_model) {
-        choose_model(flow, n, mask, &Tc, &opt, ks2, &key, &opt.model, &refine_it);
+        c2_lm = c2;
     }
     if (st == FLOWCAL_OK && opt.refine) {
         uint32_t it = 0;
+        flowcal_key kz;
         st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it);
         refine_it += it;
+        if (st == FLOWCAL_OK && auto_model &&
+            choose_fixed(flow, n, mask, &Tc, &opt, ks2, c2_lm, &key, sd, &kz, &refine_it)) {
+            opt.model = FLOWCAL_MODEL_FIXED_FOCAL;
+            key = kz;
+            st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it);
+            refine_it += it;
+        }
     }
     if (st == FLOWCAL_OK && opt.refine && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
         !(FLOWCAL_R(4) * sd[0] < key.f)) {
