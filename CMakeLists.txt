@@ -36,6 +36,7 @@ set(FLOWCAL_SOURCES
   src/irls.c
   src/calibrate.c
   src/refine.c
+  src/uncertainty.c
   src/fusion.c
   src/reconstruct.c
   src/solve.c

@@ -274,16 +274,52 @@ void flowcal_key_to_cw(const flowcal_key *key, flowcal_cw *cw);
  * c2 = 0 and Tukey's biweight with c^2 = c2 otherwise, over the parameters the model
  * leaves free, from *key. At most max_iterations steps; stops when a step lowers the
  * cost by less than tol relative. sd (may be NULL) gets the standard deviations of
- * f, fdot, omega[0..2] and the angle of v (radians) from the Gauss-Newton normal
- * equations and the residual variance, meaningful for c2 = 0: 0 for held parameters,
- * FLOWCAL_REAL_MAX for directions the data do not fix. cost (may be NULL) gets the
- * final sum of rho.
+ * f, fdot, omega[0..2] and the angle of v (radians), meaningful for c2 = 0: from the
+ * block jackknife of uncertainty.c (s^2 H^-1, the Gauss-Newton normal equations and
+ * the residual variance, when the samples fill too few cells), 0 for held parameters,
+ * FLOWCAL_REAL_MAX for directions the data do not fix; and sd[6] that of f from s^2
+ * H^-1 alone, the spread the noise would give. cost (may be NULL) gets the final sum
+ * of rho.
  */
 flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
                               const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
                               flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
-                              flowcal_key *key, flowcal_real sd[6], flowcal_real *cost,
+                              flowcal_key *key, flowcal_real sd[7], flowcal_real *cost,
                               uint32_t *iterations);
+
+/* The pieces of refine.c that uncertainty.c shares (7 = the refinement's coordinates:
+ * f, fdot, f omega1, f omega2, omega3 and two angles of the epipole): D, the pair's
+ * derivative over them at k (9 x 7, row-major; 0 columns for what the model holds); a
+ * sample's Jacobian of its Sampson distance d from its residual gradient gr
+ * (gg = |gr|^2); whether coordinate j is free; the Cholesky factor of the free block of
+ * H + lambda diag(Hd) (0: not positive definite) and the solve with it. */
+void flowcal_refine_derivative(const flowcal_key *k, flowcal_model model,
+                               flowcal_real D[9 * 7]);
+void flowcal_refine_sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
+                                    const flowcal_real gr[4], flowcal_real gg,
+                                    flowcal_real d, flowcal_real kap,
+                                    const flowcal_real D[9 * 7], flowcal_real J[7]);
+int flowcal_refine_is_free(flowcal_model model, int j);
+int flowcal_refine_cholesky(const flowcal_real H[7 * 7], const flowcal_real Hd[7],
+                            flowcal_model model, flowcal_real lambda, flowcal_real L[7 * 7]);
+void flowcal_refine_chol_solve(const flowcal_real L[7 * 7], flowcal_real x[7]);
+
+/* ---- uncertainty.c: standard deviations that include model error ---- */
+
+/*
+ * The spatial block jackknife of the least-squares fit over the samples in use (all
+ * when NULL) at key: a 3 x 3 grid over their bounding box in the frame of Tc, each
+ * cell's deletion as one Gauss-Newton step from key (kappa the noise ratio there, not
+ * squared), H and g the normal equations at key over the same samples (c2 = 0).
+ * Returns 1 with cov (7 x 7, row-major, in the refinement's coordinates, 0 in held
+ * rows and columns) the jackknife covariance; 0, cov untouched, when fewer than 6 cells
+ * hold samples (the caller keeps s^2 H^-1); -1, cov untouched, when without some cell
+ * H is not positive definite (the data without it do not fix theta).
+ */
+int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                            const flowcal_norm *Tc, flowcal_real kappa, flowcal_model model,
+                            const flowcal_key *key, const flowcal_real H[7 * 7],
+                            const flowcal_real g[7], flowcal_real cov[7 * 7]);
 
 /* The calibrated case: omega and v from cw (principal point at the origin) when f is
  * known, by least squares on eq. (10) with fdot = 0; v3 >= 0. NO_TRANSLATION when W

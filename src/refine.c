@@ -480,7 +480,7 @@ static void covariance(const flowcal_real L[NP * NP], flowcal_model model, flowc
 flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
                               const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
                               flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
-                              flowcal_key *key, flowcal_real sd[6], flowcal_real *cost_out,
+                              flowcal_key *key, flowcal_real sd[7], flowcal_real *cost_out,
                               uint32_t *iterations)
 {
     problem p;
@@ -572,6 +572,28 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
         int ok = cholesky(H, Hd, model, FLOWCAL_R(0), L) ||
                  cholesky(H, Hd, model, FLOWCAL_R(64) * FLOWCAL_EPS, L);
         covariance(ok ? L : NULL, model, s2, key, cov, G);
+        {
+            /* f's sd under the noise model alone, for solve.c's test of whether the
+             * flow fixes f at all */
+            flowcal_real v0 = 0;
+            int a, b;
+            for (a = 0; a < NP; a++) {
+                for (b = 0; b < NP; b++) {
+                    v0 += G[a][0] * cov[a * NP + b] * G[b][0];
+                }
+            }
+            sd[6] = (!ok && is_free(model, 0)) ? FLOWCAL_REAL_MAX : FLOWCAL_SQRT(v0);
+        }
+        if (ok) {
+            /* s^2 H^-1 is the spread under independent noise of one size; real flow's
+             * errors are spatially correlated (tracker, rolling shutter, finite
+             * differences), and the block jackknife sees them (uncertainty.c): its
+             * covariance of the coordinates replaces cov when the samples fill enough
+             * cells; a cell that alone fixes a direction leaves theta undetermined. */
+            if (flowcal_block_jackknife(flow, n, use, Tc, p.kappa, model, key, H, g, cov) < 0) {
+                ok = 0;
+            }
+        }
         for (j = 0; j < 7; j++) {
             /* f, fdot, omega and the two tangent angles of v, each a function of the
              * coordinates with the gradient G[.][j]: var = G^T cov G */
@@ -707,4 +729,36 @@ flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const
         }
     }
     return st;
+}
+
+/* For uncertainty.c, which differentiates the samples cell by cell as evaluate() does
+ * them all: the same derivatives and the same factorisation, not copies of them. */
+void flowcal_refine_derivative(const flowcal_key *k, flowcal_model model,
+                               flowcal_real D[9 * NP])
+{
+    param_derivative(k, model, D);
+}
+
+void flowcal_refine_sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
+                                    const flowcal_real gr[4], flowcal_real gg,
+                                    flowcal_real d, flowcal_real kap,
+                                    const flowcal_real D[9 * NP], flowcal_real J[NP])
+{
+    sample_jacobian(m, md, gr, gg, d, kap, D, J);
+}
+
+int flowcal_refine_is_free(flowcal_model model, int j)
+{
+    return is_free(model, j);
+}
+
+int flowcal_refine_cholesky(const flowcal_real H[NP * NP], const flowcal_real Hd[NP],
+                            flowcal_model model, flowcal_real lambda, flowcal_real L[NP * NP])
+{
+    return cholesky(H, Hd, model, lambda, L);
+}
+
+void flowcal_refine_chol_solve(const flowcal_real L[NP * NP], flowcal_real x[NP])
+{
+    chol_solve(L, x);
 }

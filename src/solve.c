@@ -163,7 +163,7 @@ static flowcal_status refine_start(const flowcal_flow *flow, size_t n, const flo
  * whole fit, least squares on all samples. */
 static flowcal_status finish_key(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
                                  const flowcal_options *opt, flowcal_real kappa2,
-                                 const uint8_t *mask, flowcal_key *key, flowcal_real sd[6],
+                                 const uint8_t *mask, flowcal_key *key, flowcal_real sd[7],
                                  uint32_t *iterations)
 {
     if (opt->model != FLOWCAL_MODEL_FREE) {
@@ -311,7 +311,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     uint8_t *mask;
     uintptr_t base;
     size_t need, i, pad;
-    flowcal_real sd[6] = {0, 0, 0, 0, 0, 0};
+    flowcal_real sd[7] = {0, 0, 0, 0, 0, 0, 0};
     int mask_set = 0, refined = 0, robust_ok, auto_model;
     uint32_t samples = 0, iterations = 0, refine_it = 0;
 
@@ -514,13 +514,20 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         }
     }
     if (st == FLOWCAL_OK && opt.refine && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
-        !(FLOWCAL_R(4) * sd[0] < key.f)) {
+        (!(FLOWCAL_R(4) * sd[6] < key.f) || !(FLOWCAL_R(2) * sd[0] < key.f))) {
         /* The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
          * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
          * interval to trust is q +- 2 sd_q for q = 1/f^2, sd_q = 2 sd / f^3; when it
          * holds 0, f = infinity fits as well and an answer would be a number the data
-         * do not hold. That is 4 sd >= f. (f - 2 sd <= 0, the same test on f itself,
-         * let a refinement that had run off to f = 2e9 px on forward motion answer.) */
+         * do not hold. That is 4 sd >= f, with sd[6], f's spread under the noise model
+         * (s^2 H^-1). (f - 2 sd <= 0, the same test on f itself, let a refinement that
+         * had run off to f = 2e9 px on forward motion answer.) And f - 2 sd <= 0 with
+         * the reported sd, the block jackknife's, which also holds the model error:
+         * its 4 sd would refuse well-determined flow, since it errs on the large side
+         * and has 8 degrees of freedom of its own (test_accuracy: 3 of 200 scenes with
+         * a bound under 10% of f), while this test refuses 2 more of the 20 degenerate
+         * realbench flows with --fixed-focal (forward motion, a camera at rest) than
+         * 4 sd[6] alone. */
         st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
     }
     if (st == FLOWCAL_OK && opt.refine) {

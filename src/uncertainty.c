@@ -1,0 +1,225 @@
+/*
+ * uncertainty.c - standard deviations of the refined key parameters that hold on real
+ * flow: a spatial block jackknife of the least-squares fit (issue 14).
+ *
+ * Why. s^2 H^-1 assumes independent errors of the same size at every sample. Real flow
+ * breaks that: a tracker's errors are smooth over tens of pixels, a rolling shutter and
+ * a finite difference over a large motion add errors that vary smoothly over the image.
+ * Measured (tools/flow/realbench.py at 810ed07): 13% of TUM answers within 3 s H^-1
+ * sigmas and 19% of synthetic model-error answers within 1. Such errors are spatially
+ * correlated, so the spread of the estimate is seen by deleting a region of the image
+ * at a time: an estimate that moves a lot when one ninth of the image is left out is
+ * less certain than the residuals say.
+ *
+ * What. The samples' bounding box is cut into a 3 x 3 grid of cells; for each cell b
+ * that holds samples the estimate without it is one Gauss-Newton step from the fit,
+ *     delta_b = -(H - H_b)^-1 (g - g_b),
+ * with H, g the normal equations over all samples and H_b, g_b those of the cell (the
+ * linearised delete-a-group jackknife: the step accounts for the cell's leverage,
+ * which the plain cluster sandwich H^-1 (sum g_b g_b^T) H^-1 does not), and the
+ * covariance of the refinement's coordinates is (G - 1)/G sum_b (delta_b - mean)
+ * (delta_b - mean)^T over the G cells used; refine.c maps it to f, fdot, omega, v as
+ * it maps s^2 H^-1.
+ *
+ * Alternatives measured on the realbench flows (prototype outside the library, the
+ * same fits): the cluster sandwich over 3 x 3, 4 x 4, 5 x 5 cells stays overconfident
+ * (TUM 27-36% within 3 sigma, synthetic model error 71-76%), a per-sample (HC0)
+ * sandwich changes nothing (it only sees heteroscedasticity); the jackknife with real
+ * refits per cell gives what this linearised one gives (within 2-5 points) at several
+ * times the cost; 2 x 2 cells are too few (its own noise: 4 blocks), 4 x 4 cells are
+ * too small for the tracker's correlation length (synthetic 85% within 3 sigma against
+ * 91% for 3 x 3), rows or columns only (rolling shutter) no better than the grid.
+ * On flow that meets the noise model the jackknife agrees with s^2 H^-1 (median ratio
+ * 1.1 on the synthetic control), so calibrated answers stay calibrated.
+ *
+ * Cost: one pass for the bounding box, then one per cell in which only the cell's
+ * samples are differentiated (each sample once in all: one Levenberg-Marquardt pass)
+ * and the others cost a cell index; nine 7 x 7 Cholesky solves. No storage per sample
+ * or per cell.
+ */
+#include "flowcal_internal.h"
+
+#define NP 7               /* refine.c's coordinates: f, fdot, f omega1, f omega2,
+                              omega3, two angles of the epipole */
+#define GRID 3             /* cells per side */
+#define MIN_CELLS 6        /* fewer cells with samples: no jackknife (see below) */
+
+/* The cell (0 .. GRID^2 - 1) of a position m in the box lo + [0, span). */
+static int cell_of(const flowcal_real m[2], const flowcal_real lo[2],
+                   const flowcal_real span[2], int grid)
+{
+    int c[2], k;
+    for (k = 0; k < 2; k++) {
+        flowcal_real t = (flowcal_real)grid * (m[k] - lo[k]) / span[k];
+        c[k] = (t > FLOWCAL_R(0)) ? (int)t : 0;
+        if (c[k] > grid - 1) {
+            c[k] = grid - 1; /* the box's far edge */
+        }
+    }
+    return c[0] * grid + c[1];
+}
+
+/* What the samples in use share: the pair and D at the key, the frame, the box. */
+typedef struct jk_data {
+    const flowcal_flow *flow;
+    size_t n;
+    const uint8_t *use;
+    const flowcal_norm *Tc;
+    flowcal_real kappa;
+    flowcal_model model;
+    flowcal_cw cw;
+    flowcal_real D[9 * NP];
+    flowcal_real lo[2], span[2];
+} jk_data;
+
+/* The jackknife over a grid x grid partition of the box: the covariance cov (as
+ * flowcal_block_jackknife()) into cov; returns the number of cells with samples, or
+ * -1 when without one of them H - H_b is not positive definite. */
+static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * NP],
+                          const flowcal_real g[NP], flowcal_real cov[NP * NP])
+{
+    /* Welford's running mean and sum of outer products: no step is stored */
+    flowcal_real mean[NP], m2[NP * NP];
+    int b, a, j, cells = 0;
+    size_t i;
+    for (j = 0; j < NP; j++) {
+        mean[j] = 0;
+    }
+    for (j = 0; j < NP * NP; j++) {
+        m2[j] = 0;
+    }
+    for (b = 0; b < grid * grid; b++) {
+        flowcal_real Hb[NP * NP], gb[NP], L[NP * NP], x[NP], dx[NP], Hd[NP];
+        size_t members = 0;
+        for (j = 0; j < NP * NP; j++) {
+            Hb[j] = 0;
+        }
+        for (j = 0; j < NP; j++) {
+            gb[j] = 0;
+        }
+        for (i = 0; i < p->n; i++) {
+            flowcal_real m[2], md[2], r, gr[4], gg, d, J[NP];
+            if (p->use != NULL && (p->use[i] & 1u) == 0) {
+                continue;
+            }
+            flowcal_normalize_point(p->Tc, &p->flow[i], m, md);
+            if (cell_of(m, p->lo, p->span, grid) != b) {
+                continue;
+            }
+            flowcal_residual_grad(&p->cw, p->kappa, m, md, &r, gr);
+            gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
+            if (!(gg > 0)) {
+                continue; /* not in H either */
+            }
+            d = r / FLOWCAL_SQRT(gg);
+            flowcal_refine_sample_jacobian(m, md, gr, gg, d, p->kappa, p->D, J);
+            members++;
+            for (a = 0; a < NP; a++) {
+                gb[a] += J[a] * d;
+                for (j = a; j < NP; j++) {
+                    Hb[a * NP + j] += J[a] * J[j];
+                }
+            }
+        }
+        if (members == 0) {
+            continue;
+        }
+        cells++;
+        /* without the cell: H - H_b, and the step -(H - H_b)^-1 (g - g_b) */
+        for (a = 0; a < NP; a++) {
+            for (j = a; j < NP; j++) {
+                Hb[a * NP + j] = H[a * NP + j] - Hb[a * NP + j];
+                Hb[j * NP + a] = Hb[a * NP + j];
+            }
+            x[a] = flowcal_refine_is_free(p->model, a) ? gb[a] - g[a] : FLOWCAL_R(0);
+            Hd[a] = Hb[a * NP + a];
+        }
+        /* As for s^2 H^-1: a ridge at rounding level when a pivot is not positive
+         * (H - H_b rounds); if the cell still holds a direction alone, the data
+         * without it do not fix theta. */
+        if (!flowcal_refine_cholesky(Hb, Hd, p->model, FLOWCAL_R(0), L) &&
+            !flowcal_refine_cholesky(Hb, Hd, p->model, FLOWCAL_R(64) * FLOWCAL_EPS, L)) {
+            return -1;
+        }
+        flowcal_refine_chol_solve(L, x);
+        for (a = 0; a < NP; a++) {
+            dx[a] = x[a] - mean[a];
+            mean[a] += dx[a] / (flowcal_real)cells;
+        }
+        for (a = 0; a < NP; a++) {
+            for (j = 0; j < NP; j++) {
+                m2[a * NP + j] += dx[a] * (x[j] - mean[j]);
+            }
+        }
+    }
+    for (a = 0; a < NP; a++) {
+        for (j = 0; j < NP; j++) {
+            flowcal_real G = (flowcal_real)cells, c = FLOWCAL_R(0);
+            if (cells > 1 && flowcal_refine_is_free(p->model, a) &&
+                flowcal_refine_is_free(p->model, j)) {
+                /* symmetric in exact arithmetic; the mean of the two halves keeps it so */
+                c = (G - FLOWCAL_R(1)) / G * FLOWCAL_R(0.5) * (m2[a * NP + j] + m2[j * NP + a]);
+            }
+            cov[a * NP + j] = c;
+        }
+    }
+    return cells;
+}
+
+int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                            const flowcal_norm *Tc, flowcal_real kappa, flowcal_model model,
+                            const flowcal_key *key, const flowcal_real H[NP * NP],
+                            const flowcal_real g[NP], flowcal_real cov[NP * NP])
+{
+    jk_data p;
+    flowcal_real hi[2] = {0, 0}, jk[NP * NP];
+    size_t i;
+    int a, j, first = 1, cells;
+    p.flow = flow;
+    p.n = n;
+    p.use = use;
+    p.Tc = Tc;
+    p.kappa = kappa;
+    p.model = model;
+    p.lo[0] = 0;
+    p.lo[1] = 0;
+    flowcal_key_to_cw(key, &p.cw);
+    flowcal_refine_derivative(key, model, p.D);
+    /* the box of the samples in use */
+    for (i = 0; i < n; i++) {
+        flowcal_real m[2], md[2];
+        if (use != NULL && (use[i] & 1u) == 0) {
+            continue;
+        }
+        flowcal_normalize_point(Tc, &flow[i], m, md);
+        for (a = 0; a < 2; a++) {
+            if (first || m[a] < p.lo[a]) {
+                p.lo[a] = m[a];
+            }
+            if (first || m[a] > hi[a]) {
+                hi[a] = m[a];
+            }
+        }
+        first = 0;
+    }
+    for (a = 0; a < 2; a++) {
+        p.span[a] = hi[a] - p.lo[a];
+        if (!(p.span[a] > 0)) {
+            p.span[a] = FLOWCAL_R(1); /* all in one column (or row): one cell across */
+        }
+    }
+    cells = jackknife_grid(&p, GRID, H, g, jk);
+    if (cells < 0) {
+        return -1;
+    }
+    if (cells < MIN_CELLS) {
+        /* The samples fill fewer than 6 of the 9 cells (a narrow band, a cluster):
+         * a variance from so few deletions is itself too uncertain to use; the
+         * caller keeps s^2 H^-1. */
+        return 0;
+    }
+    for (j = 0; j < NP * NP; j++) {
+        cov[j] = jk[j];
+    }
+    return 1;
+}
