@@ -119,6 +119,52 @@ void scene_flow(const scene *s, size_t n, flowcal_flow *flow, double *depth,
     }
 }
 
+/* The field of scene_add_correlated() at (x, y), before scaling. */
+static void bump_field(const double c[][2], const double a[][2], int bumps, double len,
+                       double x, double y, double out[2])
+{
+    int k;
+    out[0] = 0;
+    out[1] = 0;
+    for (k = 0; k < bumps; k++) {
+        double dx = x - c[k][0], dy = y - c[k][1];
+        double e = exp(-(dx * dx + dy * dy) / (2 * len * len));
+        out[0] += e * a[k][0];
+        out[1] += e * a[k][1];
+    }
+}
+
+void scene_add_correlated(const scene *s, size_t n, flowcal_flow *flow, double rms,
+                          double length, uint64_t seed)
+{
+    enum { BUMPS = 12 };
+    double c[BUMPS][2], a[BUMPS][2], ss = 0, scale;
+    uint64_t st = seed * 0x9E3779B97F4A7C15ull + 11u;
+    size_t i;
+    int k;
+    for (k = 0; k < BUMPS; k++) {
+        c[k][0] = s->width * scene_uniform(&st);
+        c[k][1] = s->height * scene_uniform(&st);
+        a[k][0] = scene_normal(&st);
+        a[k][1] = scene_normal(&st);
+    }
+    for (i = 0; i < n; i++) {
+        double e[2];
+        bump_field(c, a, BUMPS, length, (double)flow[i].x, (double)flow[i].y, e);
+        ss += e[0] * e[0] + e[1] * e[1];
+    }
+    if (!(ss > 0) || n == 0) {
+        return;
+    }
+    scale = rms / sqrt(ss / (double)n);
+    for (i = 0; i < n; i++) {
+        double e[2];
+        bump_field(c, a, BUMPS, length, (double)flow[i].x, (double)flow[i].y, e);
+        flow[i].u = (flowcal_real)((double)flow[i].u + scale * e[0]);
+        flow[i].v = (flowcal_real)((double)flow[i].v + scale * e[1]);
+    }
+}
+
 double rel_err(double est, double truth)
 {
     return fabs(est - truth) / fabs(truth);

@@ -39,6 +39,13 @@ void scene_random(scene *s, uint64_t seed, double fmin, double fmax, double flow
 void scene_flow(const scene *s, size_t n, flowcal_flow *flow, double *depth,
                 uint8_t *outlier);
 
+/* Tracker-like correlated error (issue 14): adds to the velocities of n samples a
+ * smooth random field, a sum of 12 Gaussian bumps of width `length` px at random
+ * places in the image with random 2-D amplitudes, scaled to an RMS of `rms` px/frame
+ * over the samples (tools/flow/model_error.py's smooth_field). Deterministic in seed. */
+void scene_add_correlated(const scene *s, size_t n, flowcal_flow *flow, double rms,
+                          double length, uint64_t seed);
+
 /* Test PRNG (splitmix64): uniform in [0, 1) and standard normal. */
 double scene_uniform(uint64_t *state);
 double scene_normal(uint64_t *state);

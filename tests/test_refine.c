@@ -171,6 +171,49 @@ static void test_sigma_calibrated(void **state)
     assert_true(bad <= 3);
 }
 
+/*
+ * Correlated tracker error (issue 14): the same scenes with, on top of the white
+ * 0.1 px noise, a smooth error field on the velocities (12 Gaussian bumps of 80 px,
+ * RMS 0.1 and 0.2 px/frame, scene_add_correlated()). The error is then no longer
+ * independent from sample to sample. Measured on these 200 scenes per level, within
+ * 1 and 3 sigma: s^2 H^-1 (810ed07) 35% / 80% and 23% / 65%; the block jackknife
+ * 55% / 93% and 54% / 90%. Bounds: within 1 sigma 47-85% (the issue asks 50-80%; 47%
+ * is 2 sd of the binomial below what is measured), within 3 sigma at least 87% (the
+ * same margin below the 90% asked).
+ */
+static void test_sigma_correlated(void **state)
+{
+    const double level[2] = {0.1, 0.2};
+    int k;
+    (void)state;
+    for (k = 0; k < 2; k++) {
+        uint64_t seed = 1000;
+        int count = 0, in1 = 0, in3 = 0, refused = 0;
+        while (count + refused < 200) {
+            scene s;
+            double sd[6], e;
+            flowcal_result r;
+            next_scene(&seed, 0.05, 1, &s, sd);
+            scene_flow(&s, N, g_flow, NULL, NULL);
+            scene_add_correlated(&s, N, g_flow, level[k], 80, s.seed);
+            if (solve(&s, FLOWCAL_MODEL_FREE, 0, &r) != FLOWCAL_OK) {
+                refused++;
+                continue;
+            }
+            e = fabs((double)r.calib.f - s.f);
+            in1 += e <= (double)r.f_sigma;
+            in3 += e <= 3 * (double)r.f_sigma;
+            count++;
+        }
+        print_message("correlated error %.1f px/frame: within 1 sigma %.1f%%, 3 sigma %.1f%% "
+                      "of %d answers (%d refused)\n", level[k], 100.0 * in1 / count,
+                      100.0 * in3 / count, count, refused);
+        assert_true(in1 >= 0.47 * count && in1 <= 0.85 * count);
+        assert_true(in3 >= 0.87 * count);
+        assert_true(refused <= 20);
+    }
+}
+
 /* f_sigma grows as the scene approaches the §5 degeneracies: lateral translation
  * shrinking to zero (translation along the optical axis). The Cramer-Rao bound grows
  * about 3x per step here (lateral 1, 0.3, 0.1); f_sigma is the block jackknife's
@@ -487,6 +530,7 @@ int main(void)
         cmocka_unit_test(test_pair_from_key),
         cmocka_unit_test(test_exact_models),
         cmocka_unit_test(test_sigma_calibrated),
+        cmocka_unit_test(test_sigma_correlated),
         cmocka_unit_test(test_sigma_grows),
         cmocka_unit_test(test_focal_undetermined),
         cmocka_unit_test(test_reduced_models),
