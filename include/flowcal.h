@@ -87,9 +87,10 @@ typedef enum flowcal_status {
     FLOWCAL_ERR_INCONSISTENT = -15,    /* flowcal_fusion_add(): the frame's focal length
                                           disagrees with the fused one beyond their
                                           error bars; it was not fused */
-    FLOWCAL_ERR_FOCAL_UNDETERMINED = -16 /* the refinement's f_sigma is a quarter of f or
-                                          more: the flow does not fix f (too little
-                                          motion or depth relief for the noise); try
+    FLOWCAL_ERR_FOCAL_UNDETERMINED = -16 /* f_sigma is half of f or more, or the
+                                          noise alone gives a quarter: the flow does
+                                          not fix f (too little motion or depth
+                                          relief for the noise); try
                                           FLOWCAL_MODEL_KNOWN_FOCAL, or fuse frames */
 } flowcal_status;
 
@@ -220,10 +221,13 @@ typedef struct flowcal_result {
                                   LMedS): pixels for the Sampson weighting (and J1);
                                   the paper's delta of FLOWCAL_EST_IRLS_PAPER mixes
                                   position and velocity units and is not in pixels */
-    /* Standard deviations of calib (with opt->refine; else 0), from the refinement's
-     * normal equations and the residual variance of the final fit: the spread of the
-     * estimate over the noise of this flow field, not a bound on its bias. 0 for what
-     * the model holds fixed; FLOWCAL_REAL_MAX where the data do not fix a parameter. */
+    /* Standard deviations of calib (with opt->refine; else 0): a spatial block
+     * jackknife of the final fit (the image cut into 3 x 3 cells, the estimate's
+     * spread when each is left out), so errors that are correlated over the image
+     * (tracker, rolling shutter, large motion) count, not only independent noise;
+     * s^2 H^-1 when the samples fill fewer than 6 cells. Not a bound on a bias that
+     * moves every part of the image alike. 0 for what the model holds fixed;
+     * FLOWCAL_REAL_MAX where the data do not fix a parameter. */
     flowcal_real f_sigma;      /* pixels */
     flowcal_real fdot_sigma;   /* pixels per unit time */
     flowcal_real omega_sigma[3]; /* radians per unit time, per component */

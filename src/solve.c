@@ -21,8 +21,9 @@
  *   6. Tukey Levenberg-Marquardt over all samples from   1.5 M / 13.2 M
  *      the robust start and (5 iterations, more only if it is winning) the plain
  *      one, in epipole coordinates, Newton's Hessian near the minimum; the mask at
- *      inlier_k sigma; the normal equations on the mask for the standard deviations
- *      (refine.c)
+ *      inlier_k sigma; the normal equations on the mask and the 3 x 3 block
+ *      jackknife for the standard deviations (refine.c, uncertainty.c: +0.3 M / +1.4 M
+ *      of the totals at 8de6e16, 10 cheap passes and one Jacobian per sample)
  *   7. FLOWCAL_MODEL_AUTO (the default): a Wald test of  1-2 passes; when fdot = 0 is
  *      fdot = 0 and the scene's side of the camera       chosen, one more refinement
  *      (choose_fixed())                                   (3-30 LM iterations) + 1

@@ -24,9 +24,10 @@
  * Alternatives measured on the realbench flows (prototype outside the library, the
  * same fits): the cluster sandwich over 3 x 3, 4 x 4, 5 x 5 cells stays overconfident
  * (TUM 27-36% within 3 sigma, synthetic model error 71-76%), a per-sample (HC0)
- * sandwich changes nothing (it only sees heteroscedasticity); the jackknife with real
- * refits per cell gives what this linearised one gives (within 2-5 points) at several
- * times the cost; 2 x 2 cells are too few (its own noise: 4 blocks), 4 x 4 cells are
+ * sandwich changes nothing (it only sees heteroscedasticity); the jackknife with
+ * Gauss-Newton refits per cell covers alike (synthetic 90% within 3 sigma against 91%,
+ * control 72% within 1 against 74%) at nine refits' cost, and refuses a few more of
+ * the degenerate flows; 2 x 2 cells are too few (its own noise: 4 blocks), 4 x 4 cells are
  * too small for the tracker's correlation length (synthetic 85% within 3 sigma against
  * 91% for 3 x 3), rows or columns only (rolling shutter) no better than the grid.
  * On flow that meets the noise model the jackknife agrees with s^2 H^-1 (median ratio
