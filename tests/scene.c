@@ -119,8 +119,9 @@ void scene_flow(const scene *s, size_t n, flowcal_flow *flow, double *depth,
     }
 }
 
-/* The field of scene_add_correlated() at (x, y), before scaling. */
-static void bump_field(const double c[][2], const double a[][2], int bumps, double len,
+/* The field of scene_add_correlated() at (x, y), before scaling. (c and a not const:
+ * C99 does not convert double (*)[2] to const double (*)[2], and -pedantic says so.) */
+static void bump_field(double c[][2], double a[][2], int bumps, double len,
                        double x, double y, double out[2])
 {
     int k;
