@@ -20,7 +20,12 @@ For every frame k and step s (s = 1, 2, 3 where frames k-s and k+s exist):
   5. the focal lengths of successive frames fused into one by flowcal.Fusion (the
      library's flowcal_fusion_add(): Kalman filter, 3-sigma gate, challenger restart),
      per step s over k, and with one flow field per frame k (its largest s, so that no
-     frame is counted twice), for every configuration and both flows.
+     frame is counted twice), for every configuration and both flows;
+  6. the peer on the same correspondences (poselib_column): PoseLib's shared-focal
+     solver on the two views of each flow, the tracks at frames k-s and k+s
+     (RS-corrected the same way for the RS flows), through realbench.py's run_poselib
+     and its cache (WORK/poselib_cache.json). Optional: without `import poselib` the
+     page says so and has no PoseLib column.
 Outputs: docs/tum_results.md (tables and discussion; the discussion text is kept
 between the markers and only the tables are regenerated), docs/tum_results.json
 (every number; tests/real reads its bounds from the test file, not from here),
@@ -34,6 +39,7 @@ sources it was built from (library_version).
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import subprocess
@@ -148,6 +154,60 @@ def window_truth(traj, times, k, s, off):
     return omega, v
 
 
+def flow_and_views(seq, cal, k, s, rs_readout, height):
+    """The flow at frame k (extract_flow.flow_at, rolling-shutter corrected when
+    rs_readout) and the two views of the same tracks for a two-view peer (frames k-s
+    and k+s), referred to their own mid-row instants as realbench's tum-rs group does
+    (realbench.rs_correct_views): the same correspondences for flowcal and PoseLib."""
+    ff = E.flow_at(seq, cal, k, s)
+    p1, p2 = ff.track[k - s], ff.track[k + s]
+    if rs_readout:
+        import realbench as RB
+        ff0, ff = ff, copy.copy(ff)
+        ff._times, ff._uv0 = seq.times, ff0.uv
+        E.rolling_shutter_correct(ff, rs_readout, height)   # = flow_at(..., rs_readout)
+        p1, p2 = (RB.rs_correct_views(ff, rs_readout, height, j) for j in (k - s, k + s))
+    return ff, (p1, p2)
+
+
+def poselib_column(res, cache):
+    """PoseLib's answer per row (row["poselib"]: realbench.score against f_true and the
+    window-matched v), from the row's two views; res["poselib"] is PoseLib's version, or
+    None with res["poselib_missing"] when `import poselib` fails (the column is omitted)."""
+    try:
+        import poselib
+    except ImportError as e:
+        res["poselib"], res["poselib_missing"] = None, str(e)
+        return res
+    import realbench as RB
+    os.makedirs(cache, exist_ok=True)
+    items = []
+    for r in res["rows"]:
+        path = os.path.join(cache, f"flow_k{r['k']:03d}_s{r['s']}.views.csv")
+        RB.write_views(path, *r["_views"])
+        items.append({"views": path, "pp": list(res["pp"]), "f_true": r["f_true"],
+                      "v_true": r["v_win"]})
+    for r, it, est in zip(res["rows"], items, RB.poselib_cached(items, cache)):
+        r["poselib"] = RB.score(it, est)
+        r["views"] = it["views"]
+    res["poselib"] = poselib.__version__
+    return res
+
+
+def poselib_summary(res):
+    """Per s and over all: answered, median |f err| over the answers and over all the
+    flows (a failure counts as 100%, as realbench's median_f_err_all)."""
+    out = {}
+    for s in sorted({r["s"] for r in res["rows"]}) + ["all"]:
+        sc = [r["poselib"] for r in res["rows"] if s == "all" or r["s"] == s]
+        fe = [p["f_err"] for p in sc if p["ok"]]
+        out[str(s)] = {"frames": len(sc), "ok": len(fe),
+                       "median_abs_f_rel": float(np.median(fe)) if fe else None,
+                       "median_abs_f_rel_all": float(np.median([p["f_err"] if p["ok"] else 1.0
+                                                                for p in sc]))}
+    return out
+
+
 def errors(est: dict, f_true, omega, v):
     if est.get("status") != "ok":
         return {}
@@ -184,9 +244,10 @@ def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, work=os.path.join(REPO, "bu
     dtimes, dpaths = depth_files(data)
     jobs = [(k, s) for s in steps for k in range(s, len(seq) - s)]
     bar = E.Progress(len(jobs), "flows", enabled=progress)
+    height = seq.gray(0).shape[0]
     rows = []
     for k, s in jobs:
-        ff = E.flow_at(seq, cal, k, s, rs_readout=rs_readout)
+        ff, views = flow_and_views(seq, cal, k, s, rs_readout, height)
         csv = os.path.join(work, f"flow_k{k:03d}_s{s}.csv")
         E.write_csv(ff, csv, cal)
         span = seq.times[k + s] - seq.times[k - s]
@@ -236,6 +297,7 @@ def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, work=os.path.join(REPO, "bu
         row["check"] = chk
         row["_depth"] = Z
         row["_ff"] = ff
+        row["_views"] = views
         rows.append(row)
         bar.step()
     bar.close()
@@ -268,6 +330,12 @@ def summary(res, config):
                        "within_3_f_sigma": int(sum(cov)), "with_f_sigma": len(cov),
                        "statuses": sorted({r["solves"][config]["status"] for r in rs})}
     return out
+
+
+def summary_all_flows(res, config):
+    """Median |f err| over all the flows, a status other than ok counting as 100%."""
+    return float(np.median([abs(r["solves"][config]["err"]["f_rel"])
+                            if r["solves"][config]["status"] == "ok" else 1.0 for r in res["rows"]]))
 
 
 # ---- report ------------------------------------------------------------------------
@@ -303,30 +371,54 @@ def tables_md(res, per_frame=None, check=True) -> str:
                      f"{_pct(d['median_omega_rel_win'], '.0f')} | "
                      f"{_fmt(d['median_v_deg'], '.0f')} | {_fmt(d['median_v_deg_win'], '.0f')} | "
                      f"{_fmt(d['median_sigma_px'], '.2f')} | {', '.join(d['statuses'])} |")
+    pl = res.get("poselib") is not None and all("poselib" in r for r in res["rows"])
+    if pl:
+        for s, d in poselib_summary(res).items():
+            L.append(f"| **PoseLib** | {s} | {d['ok']} / {d['frames']} | {_pct(d['median_abs_f_rel'])} | "
+                     + " | ".join(["—"] * 7) + " | — |")
     L.append("")
+    if pl:
+        d = poselib_summary(res)["all"]
+        med_all = {c: summary_all_flows(res, c) for c in ("default", "fixed-focal") if c in res["configs"]}
+        L.append(f"PoseLib {res['poselib']}: `estimate_shared_focal_relative_pose` (default RANSAC and "
+                 "bundle options, principal point given) on the same correspondences, the tracks of each "
+                 "flow at frames k − s and k + s"
+                 + (" referred to their mid-row instants like the flow" if rs else "")
+                 + " (tools/flow/realbench.py's run_poselib); its f error is in the \"PoseLib f err\" "
+                 f"column of the per-frame tables. Median |f err| over all {d['frames']} flows, a failure "
+                 "counting as 100%: "
+                 + ", ".join(f"`{c}` {_pct(v)}" for c, v in med_all.items())
+                 + f", PoseLib {_pct(d['median_abs_f_rel_all'])}.\n")
+    elif res.get("poselib_missing"):
+        L.append(f"PoseLib column omitted: `import poselib` failed ({res['poselib_missing']}).\n")
     for c in (per_frame or res["configs"]):
         L.append(f"### Per frame, configuration `{c}`"
                  + (" (primary: the library's defaults)" if c == res["primary"] else "")
                  + "\n")
-        L.append("| k | s | t − t₀ (ms) | status | n | inliers | σ (px) | f (px) | σ_f (px) | f err | err / σ_f | ḟ (px/s) | "
+        L.append("| k | s | t − t₀ (ms) | status | n | inliers | σ (px) | f (px) | σ_f (px) | f err | "
+                 + ("PoseLib f err | " if pl else "") + "err / σ_f | ḟ (px/s) | "
                  "ω est (rad/s) | ω true (rad/s) | ω err | ω err win | v angle | v angle win | cos(v₁₂, ω₁₂) | \\|v₁₂\\|/\\|v\\| |")
-        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        L.append("|---" * (21 if pl else 20) + "|")
         t0 = res["rows"][0]["t"] - res["rows"][0]["k"] * res["rows"][0]["dt_frame"]
         for r in res["rows"]:
             o = r["solves"][c]
             e, ew = o["err"], o["err_win"]
             om_true = "(" + ", ".join(f"{x:.2f}" for x in r["omega_true"]) + ")"
+            pcell = ""
+            if pl:
+                p = r["poselib"]
+                pcell = (f"{p['f_signed_err'] * 100:+.1f}% | " if p["ok"] else f"**{p['status']}** | ")
             if o["status"] == "ok":
                 om_est = "(" + ", ".join(f"{x:.2f}" for x in o["omega"]) + ")"
                 L.append(f"| {r['k']} | {r['s']} | {(r['t'] - t0) * 1000:.0f} | ok | {o['n']} | {o['n_inliers']} | "
                          f"{_fmt(o['sigma_px'] or None, '.2f')} | {o['f']:.1f} | {_fmt(o.get('f_sigma'), '.1f')} | "
-                         f"{e['f_rel'] * 100:+.1f}% | "
+                         f"{e['f_rel'] * 100:+.1f}% | {pcell}"
                          f"{_fmt(o.get('f_sigma') and (o['f'] - r['f_true']) / o['f_sigma'], '+.1f')} | {o['fdot']:.0f} | "
                          f"{om_est} | {om_true} | {e['omega_rel'] * 100:.0f}% | {ew['omega_rel'] * 100:.0f}% | "
                          f"{e['v_deg']:.0f}° | {ew['v_deg']:.0f}° | {r['cos_v12_w12']:.2f} | {r['lateral']:.2f} |")
             else:
                 L.append(f"| {r['k']} | {r['s']} | {(r['t'] - t0) * 1000:.0f} | **{o['status']}** | {o['n']} | "
-                         f"{o['n_inliers']} | — | — | — | — | — | — | — | {om_true} | — | — | — | — | {r['cos_v12_w12']:.2f} | {r['lateral']:.2f} |")
+                         f"{o['n_inliers']} | — | — | — | — | {pcell}— | — | — | {om_true} | — | — | — | — | {r['cos_v12_w12']:.2f} | {r['lateral']:.2f} |")
         L.append("")
     if not check:
         return "\n".join(L)
@@ -435,7 +527,8 @@ def to_json(res):
 
     def clean(o):
         if isinstance(o, dict):
-            return {k: clean(v) for k, v in o.items() if not k.startswith("_")}
+            return {k: clean(rel(v) if k in ("csv", "views") else v)
+                    for k, v in o.items() if not k.startswith("_")}
         if isinstance(o, (list, tuple)):
             return [clean(v) for v in o]
         if isinstance(o, np.generic):
@@ -483,9 +576,12 @@ def main(argv=None):
     except E.FlowError as e:
         raise SystemExit(f"run_tum: {e}")
     os.makedirs(a.docs, exist_ok=True)
-    for rr in (res, res_rs):
+    for rr, work in ((res, a.work), (res_rs, os.path.join(a.work, "rs"))):
         if rr is not None:
             rr["fusion"] = fusion(rr)
+            poselib_column(rr, work)
+            if rr.get("poselib_missing"):
+                print(f"run_tum: PoseLib column omitted: {rr['poselib_missing']}", file=sys.stderr)
     if not a.no_diagnostics:
         import diagnostics
         res["diagnostics"] = diagnostics.run(res, sys.modules[__name__])
@@ -508,6 +604,11 @@ def main(argv=None):
             d = summary(rr, c)["all"]
             print(f"{tag:10s} {c:18s} ok {d['ok']}/{d['frames']}  median |f err| "
                   f"{_fmt(d['median_abs_f_rel'] and d['median_abs_f_rel'] * 100, '.1f')}%")
+        if rr.get("poselib") is not None:
+            d = poselib_summary(rr)["all"]
+            print(f"{tag:10s} {'PoseLib':18s} ok {d['ok']}/{d['frames']}  median |f err| "
+                  f"{_fmt(d['median_abs_f_rel'] and d['median_abs_f_rel'] * 100, '.1f')}% "
+                  f"(all flows, failures 100%: {d['median_abs_f_rel_all'] * 100:.1f}%)")
         for e in rr["fusion"]:
             fu = e["fuse"]
             fe = f"{e['f_rel'] * 100:+.1f}%" if fu["status"] == "ok" else fu["status"]
