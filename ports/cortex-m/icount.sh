@@ -104,12 +104,12 @@ for c in m4f-float-O2 m4f-float-Os m7-double-O2; do
 done
 cat <<EOF
 
-Reading the tables (code as of $rev): LMedS is almost all of a solve, and inside it
+Reading the tables (code as of $rev): LMedS is about half of a solve (the "LMedS share" column), and inside it
 the LO-RANSAC local optimisation (lmeds.c \`local_opt()\`: whenever a sample gives a
 new best median, up to 8 rounds x 7 subset fits, each one Sampson-weighted IRLS
-step (flowcal_fit_step) plus n distances and a selection; see the "Primitives" rows) rather than the
+step by inverse iteration (flowcal_fit_step_warm) plus the distances and a selection; see the "Primitives" rows) rather than the
 seven-point samples themselves. \`opt.reclassify = 0\` turns local optimisation and
-the final reclassify-refit off; that is still above 1.5M, because each LMedS
+its rounds off; that is still above 1.5M, because each LMedS
 candidate costs n distances + a selection, each \`flowcal_fit\` iteration a full
 normal matrix over the samples plus a 9x9 Jacobi eigen-solve.
 EOF
