@@ -255,10 +255,11 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
     /* The search (samples, scores, local optimisation) runs on the first `count`
      * samples of the walk, so that its cost does not grow with n; the inlier mask and
      * sigma at the end are over all n. */
-    const size_t count = (n > LMEDS_SUB) ? LMEDS_SUB : n, stride = scatter_stride(n);
+    const int sub = n > LMEDS_SUB;
+    const size_t count = sub ? LMEDS_SUB : n, stride = scatter_stride(n);
     /* the walk over the samples the search sees: in index order when that is all of
      * them (score() still visits them scattered), else the scattered one */
-    const size_t step = (count == n) ? 1u : stride;
+    const size_t step = sub ? stride : 1u;
     /* The h-th smallest squared distance, h = floor(n/2) + floor((p+1)/2) with p = 7
      * unknowns (Rousseeuw and Leroy 1987): the plain median would, for n < 14, fall
      * among the sample's own seven zero distances and tell no candidate apart. */
@@ -276,7 +277,8 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
         for (c = 0; c < 7; c++) {
             flowcal_real pm[2], pd[2];
             /* sample idx of the walk: (idx step) mod n */
-            size_t j = (size_t)(((uint64_t)idx[c] * (uint64_t)step) % (uint64_t)n);
+            size_t j = sub ? (size_t)(((uint64_t)idx[c] * (uint64_t)step) % (uint64_t)n)
+                           : (size_t)idx[c];
             flowcal_normalize_point(T, &flow[j], pm, pd);
             flowcal_design_row(pm, pd, &rows[9u * (size_t)c]);
         }
