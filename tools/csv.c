@@ -12,9 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Finite by the bit pattern: under -ffinite-math-only isfinite() folds to 1 and isinf()
- * to 0. */
-static int csv_isfinite(double d)
+int flowcal_csv_isfinite(double d)
 {
     uint64_t u;
     memcpy(&u, &d, sizeof u);
@@ -123,10 +121,10 @@ static enum field_error parse_number(const char *t, size_t a, size_t b, double *
     }
     /* Overflow gives +-HUGE_VAL with ERANGE; "inf" gives infinity without it.
      * Underflow (ERANGE with a tiny result) is accepted: the value is about 0. */
-    if (errno == ERANGE && !csv_isfinite(d)) {
+    if (errno == ERANGE && !flowcal_csv_isfinite(d)) {
         return FIELD_OUT_OF_RANGE;
     }
-    if (csv_isfinite(d) && fabs(d) > CSV_REAL_MAX) {
+    if (flowcal_csv_isfinite(d) && fabs(d) > CSV_REAL_MAX) {
         return FIELD_OUT_OF_RANGE;
     }
     *out = d;

@@ -44,6 +44,10 @@ typedef enum flowcal_csv_status {
  *   err_line  on failure, the 1-based line at fault (0 on success); may be NULL
  *   err_msg   on failure, a static description (NULL on success); may be NULL
  */
+/* 1 if d is finite, by the bit pattern: under -ffinite-math-only (-ffast-math) isfinite()
+ * folds to 1 and isinf() to 0. */
+int flowcal_csv_isfinite(double d);
+
 flowcal_csv_status flowcal_csv_parse(const char *text, size_t len, flowcal_flow *out,
                                      size_t cap, size_t *n, size_t *err_line,
                                      const char **err_msg);

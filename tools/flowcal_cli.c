@@ -161,7 +161,7 @@ static int parse_double(const char *s, double *out)
     }
     errno = 0;
     d = strtod(s, &end);
-    if (*end != '\0' || errno == ERANGE || !isfinite(d)) {
+    if (*end != '\0' || errno == ERANGE || !flowcal_csv_isfinite(d)) {
         return 0;
     }
     *out = d;

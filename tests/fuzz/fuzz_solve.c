@@ -182,7 +182,7 @@ static void read_options(fuzz_reader *r, flowcal_options *o)
     /* the last two bits choose model, focal and refine together */
     switch (s[15]) {
     case 1:
-        o->model = (flowcal_model)(fuzz_u8(r) % 3u);
+        o->model = (flowcal_model)(fuzz_u8(r) % 4u);
         o->focal = opt_real(r, 1, 0, 50, 5000);
         break;
     case 2:
@@ -220,8 +220,11 @@ static int options_valid(const flowcal_options *o)
            o->confidence <= (flowcal_real)0.9999 && (o->adaptive == 0 || o->adaptive == 1) &&
            o->max_samples >= 1u && o->max_samples <= 100000u && o->inlier_k > 0 &&
            isfinite(o->inlier_k) && (o->reclassify == 0 || o->reclassify == 1) &&
-           (unsigned)o->model <= 2u && (o->refine == 0 || o->refine == 1) &&
-           isfinite(o->focal) && !(o->model != FLOWCAL_MODEL_FREE && o->refine == 0) &&
+           (unsigned)o->model <= (unsigned)FLOWCAL_MODEL_AUTO &&
+           (o->refine == 0 || o->refine == 1) && isfinite(o->focal) &&
+           isfinite(o->line_delay) &&
+           !(o->model != FLOWCAL_MODEL_FREE && o->model != FLOWCAL_MODEL_AUTO &&
+             o->refine == 0) &&
            !(o->model == FLOWCAL_MODEL_KNOWN_FOCAL && !(o->focal > 0));
 }
 
