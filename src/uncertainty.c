@@ -44,6 +44,7 @@
                               omega3, two angles of the epipole */
 #define GRID 3             /* cells per side */
 #define MIN_CELLS 6        /* fewer cells with samples: no jackknife (see below) */
+#define MIN_SAMPLES (4 * NP) /* fewer samples in use: no jackknife */
 
 /* The cell (0 .. GRID^2 - 1) of a position m in the box lo + [0, span). */
 static int cell_of(const flowcal_real m[2], const flowcal_real lo[2],
@@ -174,7 +175,7 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
 {
     jk_data p;
     flowcal_real hi[2] = {0, 0}, jk[NP * NP];
-    size_t i;
+    size_t i, used = 0;
     int a, j, first = 1, cells;
     p.flow = flow;
     p.n = n;
@@ -202,6 +203,13 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
             }
         }
         first = 0;
+        used++;
+    }
+    if (used < MIN_SAMPLES) {
+        /* So few samples that deleting a cell can leave fewer than the parameters
+         * (measured: exact flow at n = 8 refused as focal_undetermined under clang
+         * -ffast-math): the caller keeps s^2 H^-1. */
+        return 0;
     }
     for (a = 0; a < 2; a++) {
         p.span[a] = hi[a] - p.lo[a];

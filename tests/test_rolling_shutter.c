@@ -546,7 +546,11 @@ static void test_stage_contract(void **state)
     for (i = 0; i < 8; i++) {
         flowcal_real k = 1 + (flowcal_real)0.01 * a[i].v;
         assert_true(b[i].x == a[i].x && b[i].y == a[i].y);
-        assert_true(b[i].u == a[i].u / k && b[i].v == a[i].v / k);
+        /* to rounding, not bit for bit: -ffast-math may multiply by 1/k instead */
+        assert_true(fabs((double)b[i].u - (double)(a[i].u / k)) <=
+                        4 * EPS_REAL * fabs((double)(a[i].u / k)) &&
+                    fabs((double)b[i].v - (double)(a[i].v / k)) <=
+                        4 * EPS_REAL * fabs((double)(a[i].v / k)));
     }
     /* zero accelerations: positions moved back along the corrected velocity by the
      * row's delay from row0 (a sample on row0 stays) */
