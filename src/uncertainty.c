@@ -44,7 +44,7 @@
                               omega3, two angles of the epipole */
 #define GRID 3             /* cells per side */
 #define MIN_CELLS 6        /* fewer cells with samples: no jackknife (see below) */
-#define MIN_SAMPLES (4 * NP) /* fewer samples in use: no jackknife */
+#define MIN_SAMPLES ((size_t)4 * NP) /* fewer samples in use: no jackknife */
 
 /* The cell (0 .. GRID^2 - 1) of a position m in the box lo + [0, span). */
 static int cell_of(const flowcal_real m[2], const flowcal_real lo[2],
