@@ -21,6 +21,16 @@
  * outliers are gone by then, the weight only tames the few at the band's edge). */
 #define FLOWCAL_TUKEY_C FLOWCAL_R(5.5)
 
+/* The largest focal length the refinement may reach, in the normalised frame (points
+ * at mean distance sqrt 2): 1000 image radii, a field of view of 0.1 degree. Beyond
+ * about a hundred the flow's perspective terms, (m / f)^2 of it, are 1e-4 of the flow
+ * and below any tracker's noise: the camera is affine to the data, and a refinement
+ * that heads there has found f = infinity, not a focal length (measured: --fixed-focal
+ * on the zooming demo ran to 6e11 px and answered ok with a 5% sigma). solve.c refuses
+ * an answer beyond FLOWCAL_F_AFFINE as focal_undetermined. */
+#define FLOWCAL_F_MAX FLOWCAL_R(1000)
+#define FLOWCAL_F_AFFINE FLOWCAL_R(100)
+
 /*
  * pi(C, W) in the paper's coordinates (§4): c = (c11, c12, c13, c22, c23, c33) of the
  * symmetric C and w = (w1, w2, w3) with W = hat(w), i.e. W[0][1] = -w3, W[0][2] = w2,

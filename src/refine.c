@@ -406,7 +406,7 @@ static int apply(const flowcal_key *k, const flowcal_real x[NP], flowcal_model m
     a0 = k->f * k->omega[0];
     a1 = k->f * k->omega[1];
     f = is_free(model, 0) ? k->f + x[0] : k->f;
-    if (!(f > 0) || !FLOWCAL_ISFINITE(f)) {
+    if (!(f > 0) || !(f <= FLOWCAL_F_MAX) || !FLOWCAL_ISFINITE(f)) {
         return 0;
     }
     if (is_free(model, 1)) {

@@ -515,7 +515,8 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         }
     }
     if (st == FLOWCAL_OK && opt.refine && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
-        (!(FLOWCAL_R(4) * sd[6] < key.f) || !(FLOWCAL_R(2) * sd[0] < key.f))) {
+        (!(FLOWCAL_R(4) * sd[6] < key.f) || !(FLOWCAL_R(2) * sd[0] < key.f) ||
+         !(key.f < FLOWCAL_F_AFFINE))) {
         /* The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
          * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
          * interval to trust is q +- 2 sd_q for q = 1/f^2, sd_q = 2 sd / f^3; when it
@@ -528,7 +529,8 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
          * and has 8 degrees of freedom of its own (test_accuracy: 3 of 200 scenes with
          * a bound under 10% of f), while this test refuses 2 more of the 20 degenerate
          * realbench flows with --fixed-focal (forward motion, a camera at rest) than
-         * 4 sd[6] alone. */
+         * 4 sd[6] alone. And f beyond FLOWCAL_F_AFFINE: a refinement that ran towards
+         * an affine camera, where both spreads can look small along a flat valley. */
         st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
     }
     if (st == FLOWCAL_OK && opt.refine) {

@@ -69,14 +69,11 @@ check_json too-few 1 '"status": "too_few_points"' "$T/one.csv"
 # the refinement's deviations, the reduced models, the closed form alone
 check_json sigmas 0 '"f_sigma": [0-9]' "$T/d.csv"
 # The demo zooms (fdot = 1% of f per frame), so --fixed-focal is the wrong model for it:
-# the flag must reach the library (the JSON names the model), whatever it answers.
-"$F" solve --pp 330,250 --fixed-focal "$T/d.csv" >"$T/out" 2>"$T/err"
-rc=$?
-if [ "$rc" -gt 1 ] || ! grep -q '"model": "fixed_focal"' "$T/out"; then
-    echo "FAIL fixed-focal: exit $rc"; cat "$T/out"; fails=$((fails + 1))
-else
-    echo "ok   fixed-focal"
-fi
+# its best constant focal length is f = infinity (the zoom's radial flow as forward
+# motion of an affine camera), which must come back as focal_undetermined, not ok with
+# f = 6e11 px (the answer before FLOWCAL_F_AFFINE).
+check_json fixed-focal 1 '"status": "focal_undetermined".*"model": "fixed_focal"' "$T/d.csv" \
+    --fixed-focal
 check_json zoom 0 '"model": "free"' "$T/d.csv" --zoom
 check_json known-focal 0 '"f": 800, "fdot": 0, ' "$T/d.csv" --focal 800
 check_json no-refine 0 '"f_sigma": null' "$T/d.csv" --no-refine
