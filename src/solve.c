@@ -284,6 +284,29 @@ static int choose_fixed(const flowcal_flow *flow, size_t n, const uint8_t *mask,
     return test || back > behind(flow, n, mask, Tc, kz) + slack;
 }
 
+/*
+ * Whether the refined answer (key, sd: flowcal_refine()'s) leaves f undetermined.
+ * The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
+ * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
+ * interval to trust is q +- 2 sd_q for q = 1/f^2, sd_q = 2 sd / f^3; when it
+ * holds 0, f = infinity fits as well and an answer would be a number the data
+ * do not hold. That is 4 sd >= f, with sd[6], f's spread under the noise model
+ * (s^2 H^-1). (f - 2 sd <= 0, the same test on f itself, let a refinement that
+ * had run off to f = 2e9 px on forward motion answer.) And f - 2 sd <= 0 with
+ * the reported sd, the block jackknife's, which also holds the model error:
+ * its 4 sd would refuse well-determined flow, since it errs on the large side
+ * and has 8 degrees of freedom of its own (test_accuracy: 3 of 200 scenes with
+ * a bound under 10% of f), while this test refuses 2 more of the 20 degenerate
+ * realbench flows with --fixed-focal (forward motion, a camera at rest) than
+ * 4 sd[6] alone. And f beyond FLOWCAL_F_AFFINE: a refinement that ran towards
+ * an affine camera, where both spreads can look small along a flat valley.
+ */
+static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
+{
+    return !(FLOWCAL_R(4) * sd[6] < key->f) || !(FLOWCAL_R(2) * sd[0] < key->f) ||
+           !(key->f < FLOWCAL_F_AFFINE);
+}
+
 /* Steps of IRLS after J1. With the refinement after it the fit only has to seed the
  * closed form: a few steps do that, and the refinement minimises the same Sampson
  * distances over theta; without it, IRLS to convergence. */
@@ -515,22 +538,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         }
     }
     if (st == FLOWCAL_OK && opt.refine && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
-        (!(FLOWCAL_R(4) * sd[6] < key.f) || !(FLOWCAL_R(2) * sd[0] < key.f) ||
-         !(key.f < FLOWCAL_F_AFFINE))) {
-        /* The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
-         * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
-         * interval to trust is q +- 2 sd_q for q = 1/f^2, sd_q = 2 sd / f^3; when it
-         * holds 0, f = infinity fits as well and an answer would be a number the data
-         * do not hold. That is 4 sd >= f, with sd[6], f's spread under the noise model
-         * (s^2 H^-1). (f - 2 sd <= 0, the same test on f itself, let a refinement that
-         * had run off to f = 2e9 px on forward motion answer.) And f - 2 sd <= 0 with
-         * the reported sd, the block jackknife's, which also holds the model error:
-         * its 4 sd would refuse well-determined flow, since it errs on the large side
-         * and has 8 degrees of freedom of its own (test_accuracy: 3 of 200 scenes with
-         * a bound under 10% of f), while this test refuses 2 more of the 20 degenerate
-         * realbench flows with --fixed-focal (forward motion, a camera at rest) than
-         * 4 sd[6] alone. And f beyond FLOWCAL_F_AFFINE: a refinement that ran towards
-         * an affine camera, where both spreads can look small along a flat valley. */
+        undetermined(&key, sd)) {
         st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
     }
     if (st == FLOWCAL_OK && opt.refine) {
