@@ -1,5 +1,6 @@
 #!/bin/sh
-# bench/run.sh - everything behind BENCHMARKS.md, from the repository root:
+# bench/run.sh - everything behind BENCHMARKS.md, and the page itself (bench/report.py),
+# from the repository root:
 #   sh bench/run.sh [OUTDIR]        (default OUTDIR = build-bench/results)
 # Needs: cmake, a C and C++ compiler, Eigen 3 headers, LAPACKE, valgrind; for the
 # peers part a Python venv with tools/peers/requirements.txt and the flowcal package
@@ -31,9 +32,14 @@ done
 callgrind_annotate --inclusive=yes "$OUT/callgrind.200.4.out" > "$OUT/callgrind.200.4.txt"
 if [ -x "$PY" ]; then
   "$PY" tools/peers/peers.py --trials 100 > "$OUT/peers.md"
+  # issue 13's speed target: flowcal (robust) against PoseLib 20..100 iterations, in one
+  # run on the same flows, n = 200 and 2000 with 25% outliers
+  "$PY" tools/peers/peers.py --scenarios 1,15 --methods 0,3 --trials 30 > "$OUT/speed.md"
+  "$PY" tools/flow/realbench.py -q --json "$OUT/realbench.json" >/dev/null
   # about 10 minutes: valgrind over whole Python processes
   if [ "${RUN_ICOUNT:-0}" = 1 ]; then
     PEERS_PY="$PY" sh tools/peers/icount.sh 2 4 6 > "$OUT/icount.md"
   fi
 fi
-echo "results in $OUT"
+python3 bench/report.py "$OUT" > BENCHMARKS.md
+echo "results in $OUT; BENCHMARKS.md regenerated"

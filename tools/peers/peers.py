@@ -259,6 +259,8 @@ SCENARIOS = [
     ('i9 zoom 1%/frame, n = 100, 20% outliers', 100, 0.1, 0.2, 0.01, 1.0, (2.0, 5.0)),
     ('i9 zoom 1%/frame, n = 1000, no outliers', 1000, 0.1, 0.0, 0.01, 1.0, (2.0, 5.0)),
     ('i9 zoom 1%/frame, n = 1000, 20% outliers', 1000, 0.1, 0.2, 0.01, 1.0, (2.0, 5.0)),
+    # issue 13's speed target (15): n = 2000 beside scenario 1's n = 200
+    ('n = 2000, 25% outliers', 2000, 0.1, 0.25, 0.0, 1.0),
 ]
 ISSUE9 = list(range(7, 15))
 
