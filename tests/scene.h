@@ -46,6 +46,40 @@ void scene_flow(const scene *s, size_t n, flowcal_flow *flow, double *depth,
 void scene_add_correlated(const scene *s, size_t n, flowcal_flow *flow, double rms,
                           double length, uint64_t seed);
 
+/* Two discrete views of a scene: the model errors of real flow (issue 14), after
+ * tools/flow/model_error.py on scene_random()'s scenes, for scene_flow_views(). Where it
+ * differs from model_error.py: the correlated field's RMS is over the image, not over
+ * the samples; an outlier keeps its midpoint. */
+typedef struct scene_views {
+    double dt;       /* frames: the views are taken at -dt and +dt (> 0) */
+    double readout;  /* rolling shutter, frames per full readout: row r of the view at t
+                        is read at t + readout (r - height/2) / height; 0: global */
+    double corr_px;  /* RMS of each view's own smooth displacement field over the image,
+                        px (0: none) */
+    double corr_len; /* the field's length scale, px (> 0) */
+} scene_views;
+
+/* n samples of s as a two-view user computes flow: each point of the static scene seen
+ * in the views at -dt and +dt under s's constant omega and v (integrated exactly) and
+ * f(t) = f + fdot t, read by m's rolling shutter; then per view white noise of sd
+ * s->noise_pos px per coordinate and m's correlated field; x, y the midpoint of the two
+ * positions and u, v their difference over 2 dt (px/frame). The truth is s at t = 0.
+ * A share s->outlier_frac of samples (the first ones; 1 in outlier, which may be NULL)
+ * are wrong matches: the midpoint kept, the velocity scene_flow's outlier velocity
+ * r (cos a, sin a), r in s->outlier_speed x [0.5, 1.5) (model_error.py moves the second
+ * view, which moves the midpoint by dt r too). s->noise_vel is not used: the velocity
+ * noise is the views'. Points are drawn as scene_flow draws them and with as many
+ * draws, so with dt -> 0, readout 0 and no noise this is scene_flow's flow; a point not
+ * seen in both views (outside the image, behind the camera) is drawn again.
+ * Deterministic in s->seed. */
+void scene_flow_views(const scene *s, const scene_views *m, size_t n, flowcal_flow *flow,
+                      uint8_t *outlier);
+
+/* X(t), camera frame at time t, of the static point X0 (camera frame at t = 0) for
+ * Xdot = -omega x X - v with s's omega and v constant over t (frames): exact for any
+ * rotation, so a large motion between views carries no integration error. */
+void scene_transport(const scene *s, const double X0[3], double t, double X[3]);
+
 /* Test PRNG (splitmix64): uniform in [0, 1) and standard normal. */
 double scene_uniform(uint64_t *state);
 double scene_normal(uint64_t *state);

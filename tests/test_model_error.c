@@ -1,0 +1,332 @@
+/*
+ * test_model_error.c - the reported f_sigma on flow with the model errors of real
+ * footage (issue 14 part 5), and the generator that makes them (scene_flow_views()).
+ *
+ * The model-error set is tools/flow/model_error.py's defaults on scene_random()'s
+ * scenes: two discrete views one frame apart (dt = 0.5) with 10..40 px/frame of
+ * motion, a rolling shutter of 0..0.6 frame per readout, per view a correlated
+ * tracker error of 0.5 px RMS over 80 px and 0.2 px of white noise, 5% outliers;
+ * n = 200, f 450..1000 px, constant focal length. The control is the same scenes and
+ * draws with the model error taken away: dt = 1e-3 frame (the flow is then the
+ * instantaneous one), no shutter, no correlated error, the white noise scaled by
+ * 1e-3 / 0.5 so that the velocities keep their noise (0.28 px/frame). Both are solved
+ * with the defaults (FLOWCAL_MODEL_AUTO, robust) and the true principal point, as
+ * realbench solves its synthetic groups.
+ */
+#include "testutil.h"
+
+#include <stdlib.h>
+
+#define N 200
+#define SCENES 60       /* seeds 1..SCENES */
+#define DT 0.5          /* frames: views one frame apart */
+#define DT_CONTROL 1e-3 /* frames: the finite difference is then the derivative */
+#define WHITE_PX 0.2    /* px per view and coordinate */
+#define CORR_PX 0.5     /* px RMS per view */
+#define CORR_LEN 80.0   /* px */
+#define OUTLIERS 0.05
+/* Noise-free f from views 2e-4 frame apart: the positions' rounding (1e-13 px) over
+ * 2e-4 frame is 5e-10 px/frame in the velocities, which the fit of f amplifies: measured
+ * 1.3e-9 in double (1.1e-8 with gcc -O2 -ffast-math), 1.8e-5 in float. So TOL_EXACT in
+ * float, 1e-7 in double (the finite difference, not the library, sets it). */
+#define TOL_FD (TOL_EXACT > 1e-7 ? TOL_EXACT : 1e-7)
+
+static flowcal_flow g_flow[N], g_ref[N];
+static uint8_t g_out[N], g_out_ref[N];
+static unsigned char g_work[FLOWCAL_WORKSPACE_SIZE_RS(N)];
+
+/* The scene of one seed and its draws of motion and shutter (as model_error.py draws
+ * them per scene: flow 10..40 px/frame, readout 0..0.6 frame). */
+static void model_scene(uint64_t seed, scene *s, scene_views *m)
+{
+    uint64_t st = seed * 0x9E3779B97F4A7C15ull + 5u;
+    double flow_px = 10 + 30 * scene_uniform(&st);
+    m->readout = 0.6 * scene_uniform(&st);
+    m->dt = DT;
+    m->corr_px = CORR_PX;
+    m->corr_len = CORR_LEN;
+    scene_random(s, seed, 450, 1000, flow_px);
+    s->fdot = 0; /* model_error.py's constant focal length: the truth at t = 0 is then
+                  * the truth at every instant of the readout */
+    s->noise_pos = WHITE_PX;
+    s->outlier_frac = OUTLIERS;
+    s->outlier_speed = 2 * flow_px; /* model_error.py: 0.5..1.5 x twice the median */
+}
+
+/* The same scene without model error: see the file's comment. */
+static void control_views(scene *s, scene_views *m)
+{
+    s->noise_pos *= DT_CONTROL / m->dt;
+    m->dt = DT_CONTROL;
+    m->readout = 0;
+    m->corr_px = 0;
+}
+
+typedef struct coverage {
+    int scenes, ok, within1, within3;
+    double err[SCENES]; /* |f - f_true| / f_true of the answers */
+} coverage;
+
+/* One solve with the defaults; counts an ok answer by |f - f_true| / f_sigma. */
+static void solve_count(const scene *s, coverage *c)
+{
+    flowcal_options opt;
+    flowcal_result res;
+    flowcal_options_init(&opt);
+    opt.cx = (flowcal_real)s->cx;
+    opt.cy = (flowcal_real)s->cy;
+    c->scenes++;
+    if (flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &res, NULL, NULL, NULL) !=
+        FLOWCAL_OK) {
+        return;
+    }
+    {
+        double e = fabs((double)res.calib.f - s->f), sd = (double)res.f_sigma;
+        c->err[c->ok++] = e / s->f;
+        c->within1 += e <= sd;
+        c->within3 += e <= 3 * sd;
+    }
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Median relative focal error of the answers (1 when there are none). */
+static double median_err(coverage *c)
+{
+    if (c->ok == 0) {
+        return 1.0;
+    }
+    qsort(c->err, (size_t)c->ok, sizeof c->err[0], cmp_double);
+    return c->ok % 2 ? c->err[c->ok / 2]
+                     : 0.5 * (c->err[c->ok / 2 - 1] + c->err[c->ok / 2]);
+}
+
+/* k of `of` as a share (0 of none). */
+static double share(int k, int of)
+{
+    return of > 0 ? (double)k / of : 0.0;
+}
+
+static void report(const char *name, coverage *c)
+{
+    print_message("%s: %d of %d answered, within 1 sigma %.0f%%, within 3 sigma %.0f%%, "
+                  "median |f err| %.2f%%\n",
+                  name, c->ok, c->scenes, 100 * share(c->within1, c->ok),
+                  100 * share(c->within3, c->ok), 100 * median_err(c));
+}
+
+/* The share of answers whose f_sigma covers the focal error, with and without model
+ * error, over seeds 1..60. Measured on the library of 6d2a336 (this test's base),
+ * double / float (RelWithDebInfo; gcc and clang -O2 -ffast-math give the same in
+ * double and 47-48 answered, 42-43% / 79-81% in float):
+ *   model error: 44 / 47 of 60 answered, within 1 sigma 41% / 43%, within 3 sigma
+ *                82% / 81%, median |f err| 11.5% / 11.3%
+ *   control:     58 / 60 of 60 answered, within 1 sigma 69% / 68%, within 3 sigma
+ *                100% / 98%, median |f err| 1.8% / 1.8%
+ * The bounds sit two to three binomial standard deviations of a share of ~45 answers
+ * (6-8 points) below what was measured, and below what ten blocks of 50 seeds gave
+ * (1..500, double: model error 76-95% within 3 sigma, 38-69% within 1 sigma, 34-44
+ * answered; control 92-100%, 60-80%, 46-50): the test catches a sigma that stops
+ * covering the model error (f_sigma x 0.3: 41% within 3 sigma) or stops being
+ * calibrated where the noise model holds (f_sigma x 3: the control 100% within 1
+ * sigma), not the luck of a seed. The correlated tracker error is most of the model
+ * error (alone: 75-88% within 3 sigma, median error 10-12%); the two views alone and
+ * the shutter alone keep 94-98%. */
+static void test_coverage(void **state)
+{
+    static coverage me, ctl; /* static: 2 x 60 doubles off the stack */
+    uint64_t seed;
+    double me_med, ctl_med;
+    (void)state;
+    memset(&me, 0, sizeof me);
+    memset(&ctl, 0, sizeof ctl);
+    for (seed = 1; seed <= SCENES; seed++) {
+        scene s;
+        scene_views m;
+        model_scene(seed, &s, &m);
+        scene_flow_views(&s, &m, N, g_flow, NULL);
+        solve_count(&s, &me);
+        control_views(&s, &m);
+        scene_flow_views(&s, &m, N, g_flow, NULL);
+        solve_count(&s, &ctl);
+    }
+    report("model error", &me);
+    report("control", &ctl);
+    me_med = median_err(&me);
+    ctl_med = median_err(&ctl);
+    /* with model error: sigma still covers most answers */
+    assert_true(share(me.within3, me.ok) >= 0.65);
+    assert_true(share(me.within1, me.ok) >= 0.25);
+    assert_true(me.ok >= SCENES / 2);
+    /* control: calibrated (68% / 99.7% for a Gaussian error), neither too small nor
+     * too large, and nearly every scene answered */
+    assert_true(share(ctl.within3, ctl.ok) >= 0.85);
+    assert_true(share(ctl.within1, ctl.ok) >= 0.5);
+    assert_true(share(ctl.within1, ctl.ok) <= 0.9);
+    assert_true(ctl.ok >= SCENES * 9 / 10);
+    /* the generator makes a model error: the answers are worse for it (measured 6x) */
+    assert_true(me_med > 3 * ctl_med);
+}
+
+/* Unit check of the generator: with the model error made to vanish (dt = 1e-4 frame, no
+ * shutter, no noise) the two views' midpoints and finite differences are scene_flow()'s
+ * positions and instantaneous velocities, zoom and outliers included, to 1e-6 px and
+ * px/frame (the finite difference's own error is dt^2 |p'''| / 6, about 1e-9 here, and
+ * rounding 1e-16 x 640 px / 2 dt, 3e-10), plus the rounding to flowcal_real (one unit
+ * in the last place of either). */
+static void test_vanishing(void **state)
+{
+    double worst_p = 0, worst_v = 0;
+    uint64_t seed;
+    (void)state;
+    for (seed = 1; seed <= 10; seed++) {
+        scene s;
+        scene_views m = {1e-4, 0, 0, CORR_LEN};
+        size_t i;
+        scene_random(&s, seed, 400, 1500, 20); /* fdot = +-1% of f per frame */
+        s.outlier_frac = 0.1;
+        scene_flow(&s, N, g_ref, NULL, g_out_ref);
+        scene_flow_views(&s, &m, N, g_flow, g_out);
+        assert_memory_equal(g_out, g_out_ref, sizeof g_out);
+        for (i = 0; i < N; i++) {
+            const flowcal_flow *a = &g_flow[i], *b = &g_ref[i];
+            double tp = 1e-6 + 2 * EPS_REAL * s.width;
+            double tv = 1e-6 + 2 * EPS_REAL * fmax(fabs((double)b->u),
+                                                   fabs((double)b->v));
+            double dp = fmax(fabs((double)a->x - (double)b->x),
+                             fabs((double)a->y - (double)b->y));
+            double dv = fmax(fabs((double)a->u - (double)b->u),
+                             fabs((double)a->v - (double)b->v));
+            assert_below(dp, tp);
+            assert_below(dv, tv);
+            worst_p = fmax(worst_p, dp);
+            worst_v = fmax(worst_v, dv);
+        }
+    }
+    print_message("vanishing model error: worst |position - scene_flow| %.2e px, "
+                  "|velocity - scene_flow| %.2e px/frame\n", worst_p, worst_v);
+}
+
+/* f of a solve with the defaults, the given model and line delay (frames per row);
+ * -1 when it fails. */
+static double solve_f(const scene *s, flowcal_model model, double line_delay)
+{
+    flowcal_options opt;
+    flowcal_result res;
+    flowcal_options_init(&opt);
+    opt.cx = (flowcal_real)s->cx;
+    opt.cy = (flowcal_real)s->cy;
+    opt.model = model;
+    opt.line_delay = (flowcal_real)line_delay;
+    if (flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &res, NULL, NULL, NULL) !=
+        FLOWCAL_OK) {
+        return -1;
+    }
+    return (double)res.calib.f;
+}
+
+/* Unit check of the generator's rolling shutter: with dt -> 0 and no noise its flow is
+ * that of a camera of constant velocity read row by row (0.9 frame per readout, top to
+ * bottom), which opt.line_delay = readout / height undoes exactly
+ * (src/rolling_shutter.c, test_rolling_shutter's test_exact): f back to TOL_FD with it,
+ * and biased by more than 1e-3 of f on the worst scene without it (the shutter is
+ * there, in the direction the library expects). */
+static void test_shutter_timing(void **state)
+{
+    double worst = 0, bias = 0;
+    uint64_t seed;
+    (void)state;
+    for (seed = 1; seed <= 10; seed++) {
+        scene s;
+        scene_views m = {1e-4, 0.9, 0, CORR_LEN};
+        double e, b;
+        scene_random(&s, seed, 400, 1200, 16);
+        s.fdot = 0; /* a zoom within the readout has no single f to recover */
+        scene_flow_views(&s, &m, N, g_flow, NULL);
+        e = solve_f(&s, FLOWCAL_MODEL_FREE, m.readout / s.height); /* frames/row */
+        b = solve_f(&s, FLOWCAL_MODEL_FREE, 0);
+        assert_true(e > 0 && b > 0);
+        worst = fmax(worst, rel_err(e, s.f));
+        bias = fmax(bias, rel_err(b, s.f));
+    }
+    print_message("shutter timing: worst |f err| / f %.2e with line_delay, "
+                  "%.2e without\n", worst, bias);
+    assert_below(worst, TOL_FD);
+    assert_true(bias > 1e-3);
+}
+
+/* Xdot = -omega x X - v integrated by RK4 (steps of 1/400 frame: the error is far
+ * below 1e-12 for |omega| <= 0.3 rad/frame), the reference for scene_transport(). */
+static void rk4_transport(const scene *s, const double X0[3], double t, double X[3])
+{
+    const double *w = s->omega, *v = s->v;
+    int steps = (int)ceil(fabs(t) * 400), k, j, i;
+    double h = t / steps;
+    memcpy(X, X0, 3 * sizeof X[0]);
+    for (k = 0; k < steps; k++) {
+        double K[4][3], Y[3];
+        for (j = 0; j < 4; j++) {
+            double a = j == 0 ? 0.0 : (j == 3 ? h : 0.5 * h);
+            for (i = 0; i < 3; i++) {
+                Y[i] = X[i] + (j == 0 ? 0.0 : a * K[j - 1][i]);
+            }
+            K[j][0] = -(w[1] * Y[2] - w[2] * Y[1]) - v[0];
+            K[j][1] = -(w[2] * Y[0] - w[0] * Y[2]) - v[1];
+            K[j][2] = -(w[0] * Y[1] - w[1] * Y[0]) - v[2];
+        }
+        for (i = 0; i < 3; i++) {
+            X[i] += h / 6.0 * (K[0][i] + 2 * K[1][i] + 2 * K[2][i] + K[3][i]);
+        }
+    }
+}
+
+/* Unit check of the views' motion at large angles, which the dt -> 0 checks do not
+ * reach: scene_transport()'s closed form against RK4 for rotations of up to 0.3 rad
+ * per frame over -2..2 frames (34 degrees), to 1e-12 of |X| (measured 3e-15). */
+static void test_transport(void **state)
+{
+    static const double times[] = {-2, -0.5, 0.5, 2};
+    double worst = 0;
+    uint64_t seed;
+    (void)state;
+    for (seed = 1; seed <= 5; seed++) {
+        scene s;
+        double X0[3] = {1.0, -0.5, 4.0}, wn;
+        size_t k;
+        int i;
+        scene_random(&s, seed, 400, 1500, 20);
+        wn = sqrt(s.omega[0] * s.omega[0] + s.omega[1] * s.omega[1] +
+                  s.omega[2] * s.omega[2]);
+        for (i = 0; i < 3; i++) {
+            s.omega[i] *= 0.06 * (double)seed / wn; /* 0.06 .. 0.3 rad/frame */
+            s.v[i] *= 10;
+        }
+        for (k = 0; k < sizeof times / sizeof times[0]; k++) {
+            double a[3], b[3], d = 0, n = 0;
+            scene_transport(&s, X0, times[k], a);
+            rk4_transport(&s, X0, times[k], b);
+            for (i = 0; i < 3; i++) {
+                d += (a[i] - b[i]) * (a[i] - b[i]);
+                n += b[i] * b[i];
+            }
+            worst = fmax(worst, sqrt(d / n));
+        }
+    }
+    print_message("transport: worst |closed form - RK4| / |X| %.2e\n", worst);
+    assert_below(worst, 1e-12);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_transport),
+        cmocka_unit_test(test_vanishing),
+        cmocka_unit_test(test_shutter_timing),
+        cmocka_unit_test(test_coverage),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
