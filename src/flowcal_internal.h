@@ -188,11 +188,6 @@ flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k);
 /* Smallest sigma the robust steps use, in normalised units, for the noise ratio^2 in
  * those units. */
 flowcal_real flowcal_sigma_floor(flowcal_real kappa2);
-/* The scattered walk over n samples (a subsample that does not grow with n): i_0 = 0,
- * i_{k+1} = flowcal_walk_next(i_k, step, n), step = flowcal_scatter_stride(n), coprime
- * with n, so the first n steps visit every sample once. */
-size_t flowcal_walk_next(size_t i, size_t step, size_t n);
-size_t flowcal_scatter_stride(size_t n);
 /* Robust sigma = 1.4826 (1 + 5 / (n - 7)) sqrt(median), §7.6. */
 flowcal_real flowcal_robust_sigma(flowcal_real median, size_t n);
 

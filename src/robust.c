@@ -142,26 +142,3 @@ void flowcal_classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
     }
 }
 
-/*
- * A subsample that does not grow with n: the first `count` samples of the walk
- * i_k = k step mod n, with a step coprime with n (flowcal_scatter_stride()), so that a
- * tracker's scan order does not bias which ones (k -> i_k is one add and compare).
- */
-size_t flowcal_walk_next(size_t i, size_t step, size_t n)
-{
-    i += step;
-    return (i >= n) ? i - n : i;
-}
-
-/* A stride coprime with n (a prime that does not divide it). */
-size_t flowcal_scatter_stride(size_t n)
-{
-    static const uint32_t primes[6] = {7919u, 7907u, 7901u, 7883u, 7879u, 7877u};
-    int k;
-    for (k = 0; k < 6; k++) {
-        if (n % primes[k] != 0u) {
-            return (size_t)primes[k] % n;
-        }
-    }
-    return 1u; /* n a multiple of all six primes: impossible below 2^64, a guard */
-}
