@@ -123,15 +123,52 @@ flowcal_real flowcal_weight(const flowcal_cw *cw, flowcal_weighting wt,
     return w;
 }
 
+/* a (the upper triangle of U^T R U, packed row by row) += w u u^T, written out: as a
+ * loop over k >= j the compiler kept a load, a store and the loop's own count around
+ * each of the 45 products (measured at x86 gcc -O2: 388 of a sample's ~520
+ * instructions). */
+static void accumulate(flowcal_real a[45], const flowcal_real u[9], flowcal_real w)
+{
+    flowcal_real wu;
+    wu = w * u[0];
+    a[0] += wu * u[0]; a[1] += wu * u[1]; a[2] += wu * u[2];
+    a[3] += wu * u[3]; a[4] += wu * u[4]; a[5] += wu * u[5];
+    a[6] += wu * u[6]; a[7] += wu * u[7]; a[8] += wu * u[8];
+    wu = w * u[1];
+    a[9] += wu * u[1]; a[10] += wu * u[2]; a[11] += wu * u[3];
+    a[12] += wu * u[4]; a[13] += wu * u[5]; a[14] += wu * u[6];
+    a[15] += wu * u[7]; a[16] += wu * u[8];
+    wu = w * u[2];
+    a[17] += wu * u[2]; a[18] += wu * u[3]; a[19] += wu * u[4];
+    a[20] += wu * u[5]; a[21] += wu * u[6]; a[22] += wu * u[7];
+    a[23] += wu * u[8];
+    wu = w * u[3];
+    a[24] += wu * u[3]; a[25] += wu * u[4]; a[26] += wu * u[5];
+    a[27] += wu * u[6]; a[28] += wu * u[7]; a[29] += wu * u[8];
+    wu = w * u[4];
+    a[30] += wu * u[4]; a[31] += wu * u[5]; a[32] += wu * u[6];
+    a[33] += wu * u[7]; a[34] += wu * u[8];
+    wu = w * u[5];
+    a[35] += wu * u[5]; a[36] += wu * u[6]; a[37] += wu * u[7];
+    a[38] += wu * u[8];
+    wu = w * u[6];
+    a[39] += wu * u[6]; a[40] += wu * u[7]; a[41] += wu * u[8];
+    wu = w * u[7];
+    a[42] += wu * u[7]; a[43] += wu * u[8];
+    wu = w * u[8];
+    a[44] += wu * u[8];
+}
+
 size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *use,
                              const flowcal_norm *T, const flowcal_cw *weight_cw,
                              flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
                              flowcal_real M[81])
 {
+    flowcal_real acc[45]; /* the upper triangle, as accumulate() packs it */
     size_t i, used = 0;
-    int j, k;
-    for (j = 0; j < 81; j++) {
-        M[j] = 0;
+    int j, k, q;
+    for (q = 0; q < 45; q++) {
+        acc[q] = 0;
     }
     for (i = 0; i < n; i++) {
         flowcal_real m[2], md[2], u[9], wgt;
@@ -144,17 +181,13 @@ size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *
             continue;
         }
         flowcal_design_row(m, md, u);
-        for (j = 0; j < 9; j++) {
-            flowcal_real wu = wgt * u[j];
-            for (k = j; k < 9; k++) {
-                M[j * 9 + k] += wu * u[k];
-            }
-        }
+        accumulate(acc, u, wgt);
         used++;
     }
-    for (j = 0; j < 9; j++) {
-        for (k = 0; k < j; k++) {
-            M[j * 9 + k] = M[k * 9 + j];
+    for (j = 0, q = 0; j < 9; j++) {
+        for (k = j; k < 9; k++, q++) {
+            M[j * 9 + k] = acc[q];
+            M[k * 9 + j] = acc[q];
         }
     }
     return used;

@@ -228,7 +228,7 @@ static void sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
 {
     flowcal_real Jp[9], inv = FLOWCAL_R(1) / FLOWCAL_SQRT(gg), t = d * inv;
     flowcal_real g0 = t * gr[0], g1 = t * gr[1], g2 = t * kap * gr[2], g3 = t * kap * gr[3];
-    int a, q;
+    int a;
     Jp[0] = (m[0] * m[0] - FLOWCAL_R(2) * m[0] * g0) * inv;
     Jp[1] = (FLOWCAL_R(2) * (m[0] * m[1] - m[1] * g0 - m[0] * g1)) * inv;
     Jp[2] = (FLOWCAL_R(2) * (m[0] - g0)) * inv;
@@ -239,13 +239,43 @@ static void sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
     Jp[7] = (-md[0] + g2) * inv;
     Jp[8] = (md[0] * m[1] - md[1] * m[0] + md[1] * g0 - md[0] * g1 - m[1] * g2 + m[0] * g3) *
             inv;
+    /* J = D^T Jp, the nine products written out (as a loop over q, the compiler kept
+     * its count and a load of the running sum around each: 600 instructions a sample,
+     * x86 gcc -O2) */
     for (a = 0; a < NP; a++) {
-        flowcal_real s = 0;
-        for (q = 0; q < 9; q++) {
-            s += Jp[q] * D[q * NP + a];
-        }
-        J[a] = s;
+        const flowcal_real *c = D + a;
+        J[a] = Jp[0] * c[0] + Jp[1] * c[NP] + Jp[2] * c[2 * NP] + Jp[3] * c[3 * NP] +
+               Jp[4] * c[4 * NP] + Jp[5] * c[5 * NP] + Jp[6] * c[6 * NP] +
+               Jp[7] * c[7 * NP] + Jp[8] * c[8 * NP];
     }
+}
+
+/* h (the upper triangle of H, packed row by row) += w J J^T, written out: as a loop
+ * over b >= a the compiler kept a load, a store and the count around each of the 28
+ * products (x86 gcc -O2: 196 instructions a sample). NP is 7 here. */
+typedef char flowcal_np_is_7[(NP == 7) ? 1 : -1];
+static void accumulate(flowcal_real h[28], const flowcal_real J[NP], flowcal_real w)
+{
+    flowcal_real wa;
+    wa = w * J[0];
+    h[0] += wa * J[0]; h[1] += wa * J[1]; h[2] += wa * J[2];
+    h[3] += wa * J[3]; h[4] += wa * J[4]; h[5] += wa * J[5];
+    h[6] += wa * J[6];
+    wa = w * J[1];
+    h[7] += wa * J[1]; h[8] += wa * J[2]; h[9] += wa * J[3];
+    h[10] += wa * J[4]; h[11] += wa * J[5]; h[12] += wa * J[6];
+    wa = w * J[2];
+    h[13] += wa * J[2]; h[14] += wa * J[3]; h[15] += wa * J[4];
+    h[16] += wa * J[5]; h[17] += wa * J[6];
+    wa = w * J[3];
+    h[18] += wa * J[3]; h[19] += wa * J[4]; h[20] += wa * J[5];
+    h[21] += wa * J[6];
+    wa = w * J[4];
+    h[22] += wa * J[4]; h[23] += wa * J[5]; h[24] += wa * J[6];
+    wa = w * J[5];
+    h[25] += wa * J[5]; h[26] += wa * J[6];
+    wa = w * J[6];
+    h[27] += wa * J[6];
 }
 
 /*
@@ -264,20 +294,20 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
                              flowcal_real Hd[NP], flowcal_real g[NP], size_t *used)
 {
     flowcal_cw cw;
-    flowcal_real D[9 * NP], cost = 0;
+    flowcal_real D[9 * NP], cost = 0, h[28], gs[NP], hd[NP];
     const flowcal_real kap = p->kappa;
     size_t i, cnt = 0;
-    int a, b;
+    int a, b, q;
     flowcal_key_to_cw(k, &cw);
     if (H != NULL) {
         param_derivative(k, p->model, D);
-        for (a = 0; a < NP * NP; a++) {
-            H[a] = 0;
-        }
-        for (a = 0; a < NP; a++) {
-            g[a] = 0;
-            Hd[a] = 0;
-        }
+    }
+    for (q = 0; q < 28; q++) {
+        h[q] = 0;
+    }
+    for (a = 0; a < NP; a++) {
+        gs[a] = 0;
+        hd[a] = 0;
     }
     for (i = 0; i < p->n; i++) {
         flowcal_real m[2], md[2], r, gr[4], gg, d, wgt, rho;
@@ -311,19 +341,19 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
                 wh = (FLOWCAL_R(1) - u) * (FLOWCAL_R(1) - FLOWCAL_R(5) * u);
             }
             for (a = 0; a < NP; a++) {
-                flowcal_real wa = wh * J[a];
-                g[a] += wgt * J[a] * d;
-                Hd[a] += wgt * J[a] * J[a];
-                for (b = a; b < NP; b++) {
-                    H[a * NP + b] += wa * J[b];
-                }
+                gs[a] += wgt * J[a] * d;
+                hd[a] += wgt * J[a] * J[a];
             }
+            accumulate(h, J, wh);
         }
     }
     if (H != NULL) {
-        for (a = 0; a < NP; a++) {
-            for (b = 0; b < a; b++) {
-                H[a * NP + b] = H[b * NP + a];
+        for (a = 0, q = 0; a < NP; a++) {
+            g[a] = gs[a];
+            Hd[a] = hd[a];
+            for (b = a; b < NP; b++, q++) {
+                H[a * NP + b] = h[q];
+                H[b * NP + a] = h[q];
             }
         }
     }
