@@ -75,8 +75,16 @@ typedef struct flowcal_norm {
 flowcal_status flowcal_normalize_fit(const flowcal_flow *flow, size_t n,
                                      const uint8_t *use, flowcal_real *scratch,
                                      flowcal_norm *T);
-void flowcal_normalize_point(const flowcal_norm *T, const flowcal_flow *in,
-                             flowcal_real m[2], flowcal_real md[2]);
+/* One sample in the normalised frame (inline: every pass does it for every sample). */
+static inline void flowcal_normalize_point(const flowcal_norm *T, const flowcal_flow *in,
+                                           flowcal_real m[2], flowcal_real md[2])
+{
+    const flowcal_real k = T->s * T->tau;
+    m[0] = T->s * (in->x - T->mx);
+    m[1] = T->s * (in->y - T->my);
+    md[0] = k * in->u;
+    md[1] = k * in->v;
+}
 /* H with m_pixel -> m' = H m_pixel, for flowcal_cw_transform(). */
 void flowcal_normalize_matrix(const flowcal_norm *T, flowcal_real H[9]);
 
@@ -93,11 +101,79 @@ typedef enum flowcal_weighting {
     FLOWCAL_W_PAPER = 2     /* the delta of §7.4: gradient over all of m and mdot */
 } flowcal_weighting;
 
+/* The distance of one sample: the innermost kernel of every pass over the data, so it
+ * is inline here (as calls from lmeds.c, irls.c and refine.c into normal_matrix.c, the
+ * parts went through memory: 93 instructions a distance at x86 gcc -O2). */
+/* C m, W mdot = w x mdot and W m = w x m for m = (m0, m1, 1), mdot = (md0, md1, 0). */
+typedef struct flowcal_parts {
+    flowcal_real cm[3], wd[3], wm[3];
+} flowcal_parts;
+
+static inline void flowcal_residual_parts(const flowcal_cw *cw, const flowcal_real m[2],
+                                          const flowcal_real md[2], flowcal_parts *p)
+{
+    const flowcal_real *c = cw->c, *w = cw->w;
+    p->cm[0] = c[0] * m[0] + c[1] * m[1] + c[2];
+    p->cm[1] = c[1] * m[0] + c[3] * m[1] + c[4];
+    p->cm[2] = c[2] * m[0] + c[4] * m[1] + c[5];
+    p->wd[0] = -w[2] * md[1];
+    p->wd[1] = w[2] * md[0];
+    p->wd[2] = w[0] * md[1] - w[1] * md[0];
+    p->wm[0] = w[1] - w[2] * m[1];
+    p->wm[1] = w[2] * m[0] - w[0];
+    p->wm[2] = w[0] * m[1] - w[1] * m[0];
+}
+
+/* r = m.Cm + m.(W mdot) */
+static inline flowcal_real flowcal_residual_of(const flowcal_parts *p,
+                                               const flowcal_real m[2])
+{
+    return m[0] * (p->cm[0] + p->wd[0]) + m[1] * (p->cm[1] + p->wd[1]) + p->cm[2] + p->wd[2];
+}
+
 /* Residual r = m^T W mdot + m^T C m and the squared gradient norm g2 that divides r^2
  * in the chosen distance (g2 = 1 for FLOWCAL_W_NONE). */
-void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
-                      const flowcal_real m[2], const flowcal_real md[2],
-                      flowcal_real *r, flowcal_real *g2);
+static inline void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt,
+                                    flowcal_real kappa2, const flowcal_real m[2],
+                                    const flowcal_real md[2], flowcal_real *r,
+                                    flowcal_real *g2)
+{
+    flowcal_parts p;
+    flowcal_real g0, g1;
+    flowcal_residual_parts(cw, m, md, &p);
+    g0 = FLOWCAL_R(2) * p.cm[0] + p.wd[0];
+    g1 = FLOWCAL_R(2) * p.cm[1] + p.wd[1];
+    *r = flowcal_residual_of(&p, m);
+    switch (wt) {
+    case FLOWCAL_W_SAMPSON:
+        /* Sampson: gradient over the noisy x, y (g) and u, v (W^T m = -W m). */
+        *g2 = g0 * g0 + g1 * g1 + kappa2 * (p.wm[0] * p.wm[0] + p.wm[1] * p.wm[1]);
+        break;
+    case FLOWCAL_W_PAPER: {
+        /* delta of §7.4 as printed: all three components of 2Cm + W mdot and W m. */
+        flowcal_real g2c = FLOWCAL_R(2) * p.cm[2] + p.wd[2];
+        *g2 = g0 * g0 + g1 * g1 + g2c * g2c + p.wm[0] * p.wm[0] + p.wm[1] * p.wm[1] +
+              p.wm[2] * p.wm[2];
+        break;
+    }
+    default:
+        *g2 = 1;
+        break;
+    }
+}
+
+/* Squared distance r^2 / g2, or FLOWCAL_REAL_MAX when g2 vanishes. */
+static inline flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
+                                             flowcal_real kappa2, const flowcal_real m[2],
+                                             const flowcal_real md[2])
+{
+    flowcal_real r, g2;
+    flowcal_residual(cw, wt, kappa2, m, md, &r, &g2);
+    if (!(g2 > 0)) {
+        return FLOWCAL_REAL_MAX;
+    }
+    return r * r / g2;
+}
 
 /* Sampson residual and its gradient over the noisy (x, y, kappa u, kappa v): g2 of
  * FLOWCAL_W_SAMPSON is |g|^2. Linear in cw, so it also gives the derivative of both
@@ -105,11 +181,6 @@ void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt, flowcal_real k
 void flowcal_residual_grad(const flowcal_cw *cw, flowcal_real kappa,
                            const flowcal_real m[2], const flowcal_real md[2],
                            flowcal_real *r, flowcal_real g[4]);
-
-/* Squared distance r^2 / g2, or FLOWCAL_REAL_MAX when g2 vanishes. */
-flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
-                               flowcal_real kappa2, const flowcal_real m[2],
-                               const flowcal_real md[2]);
 
 /* Weight of one sample in the normal matrix: 1 without weight_cw, else 1/g2 from cw,
  * times Tukey's biweight (1 - d^2/c2)^2 of its squared distance d^2 when c2 > 0. */

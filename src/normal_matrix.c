@@ -22,84 +22,18 @@ void flowcal_design_row(const flowcal_real m[2], const flowcal_real md[2],
     u[8] = FLOWCAL_RSQRT2 * (md[0] * m[1] - md[1] * m[0]);
 }
 
-/* C m, W mdot = w x mdot and W m = w x m for m = (m0, m1, 1), mdot = (md0, md1, 0). */
-typedef struct parts {
-    flowcal_real cm[3], wd[3], wm[3];
-} parts;
-
-static void residual_parts(const flowcal_cw *cw, const flowcal_real m[2],
-                           const flowcal_real md[2], parts *p)
-{
-    const flowcal_real *c = cw->c, *w = cw->w;
-    p->cm[0] = c[0] * m[0] + c[1] * m[1] + c[2];
-    p->cm[1] = c[1] * m[0] + c[3] * m[1] + c[4];
-    p->cm[2] = c[2] * m[0] + c[4] * m[1] + c[5];
-    p->wd[0] = -w[2] * md[1];
-    p->wd[1] = w[2] * md[0];
-    p->wd[2] = w[0] * md[1] - w[1] * md[0];
-    p->wm[0] = w[1] - w[2] * m[1];
-    p->wm[1] = w[2] * m[0] - w[0];
-    p->wm[2] = w[0] * m[1] - w[1] * m[0];
-}
-
-/* r = m.Cm + m.(W mdot) */
-static flowcal_real residual_of(const parts *p, const flowcal_real m[2])
-{
-    return m[0] * (p->cm[0] + p->wd[0]) + m[1] * (p->cm[1] + p->wd[1]) + p->cm[2] + p->wd[2];
-}
-
 void flowcal_residual_grad(const flowcal_cw *cw, flowcal_real kappa,
                            const flowcal_real m[2], const flowcal_real md[2],
                            flowcal_real *r, flowcal_real g[4])
 {
-    parts p;
-    residual_parts(cw, m, md, &p);
-    *r = residual_of(&p, m);
+    flowcal_parts p;
+    flowcal_residual_parts(cw, m, md, &p);
+    *r = flowcal_residual_of(&p, m);
     /* d r / d(x, y) = 2 Cm + W mdot; d r / d(u, v) = W^T m = -W m */
     g[0] = FLOWCAL_R(2) * p.cm[0] + p.wd[0];
     g[1] = FLOWCAL_R(2) * p.cm[1] + p.wd[1];
     g[2] = -kappa * p.wm[0];
     g[3] = -kappa * p.wm[1];
-}
-
-void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
-                      const flowcal_real m[2], const flowcal_real md[2],
-                      flowcal_real *r, flowcal_real *g2)
-{
-    parts p;
-    flowcal_real g0, g1;
-    residual_parts(cw, m, md, &p);
-    g0 = FLOWCAL_R(2) * p.cm[0] + p.wd[0];
-    g1 = FLOWCAL_R(2) * p.cm[1] + p.wd[1];
-    *r = residual_of(&p, m);
-    switch (wt) {
-    case FLOWCAL_W_SAMPSON:
-        /* Sampson: gradient over the noisy x, y (g) and u, v (W^T m = -W m). */
-        *g2 = g0 * g0 + g1 * g1 + kappa2 * (p.wm[0] * p.wm[0] + p.wm[1] * p.wm[1]);
-        break;
-    case FLOWCAL_W_PAPER: {
-        /* delta of §7.4 as printed: all three components of 2Cm + W mdot and W m. */
-        flowcal_real g2c = FLOWCAL_R(2) * p.cm[2] + p.wd[2];
-        *g2 = g0 * g0 + g1 * g1 + g2c * g2c + p.wm[0] * p.wm[0] + p.wm[1] * p.wm[1] +
-              p.wm[2] * p.wm[2];
-        break;
-    }
-    default:
-        *g2 = 1;
-        break;
-    }
-}
-
-flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
-                               flowcal_real kappa2, const flowcal_real m[2],
-                               const flowcal_real md[2])
-{
-    flowcal_real r, g2;
-    flowcal_residual(cw, wt, kappa2, m, md, &r, &g2);
-    if (!(g2 > 0)) {
-        return FLOWCAL_REAL_MAX;
-    }
-    return r * r / g2;
 }
 
 flowcal_real flowcal_weight(const flowcal_cw *cw, flowcal_weighting wt,

@@ -62,16 +62,6 @@ flowcal_status flowcal_normalize_fit(const flowcal_flow *flow, size_t n,
     return FLOWCAL_OK;
 }
 
-void flowcal_normalize_point(const flowcal_norm *T, const flowcal_flow *in,
-                             flowcal_real m[2], flowcal_real md[2])
-{
-    const flowcal_real k = T->s * T->tau;
-    m[0] = T->s * (in->x - T->mx);
-    m[1] = T->s * (in->y - T->my);
-    md[0] = k * in->u;
-    md[1] = k * in->v;
-}
-
 void flowcal_normalize_matrix(const flowcal_norm *T, flowcal_real H[9])
 {
     H[0] = T->s;
