@@ -252,10 +252,14 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
 /* The same bound at compile time, for a static buffer:
  *     static unsigned char work[FLOWCAL_WORKSPACE_SIZE(200)];
  * or, with a rolling shutter (opt.line_delay != 0), FLOWCAL_WORKSPACE_SIZE_RS(200),
- * which is enough for every option. The fixed part is 256 bytes plus what the
- * eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
+ * which is enough for every option. The fixed part is 256 bytes (room to align),
+ * the stages' fixed-size arrays (normal equations, factors, eigen arrays: they are
+ * kept here rather than on the stack, FLOWCAL_WORKSPACE_SCRATCH_REALS reals) and what
+ * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
-#define FLOWCAL_WORKSPACE_FIXED (256u + FLOWCAL_EIGEN_WORKSPACE)
+#define FLOWCAL_WORKSPACE_SCRATCH_REALS 567u
+#define FLOWCAL_WORKSPACE_FIXED \
+    (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) + FLOWCAL_EIGEN_WORKSPACE)
 #define FLOWCAL_WORKSPACE_SIZE(n) \
     ((size_t)(n) * (sizeof(flowcal_real) + 1u) + FLOWCAL_WORKSPACE_FIXED)
 #define FLOWCAL_WORKSPACE_SIZE_RS(n) \

@@ -142,12 +142,49 @@ flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
 flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
                               flowcal_real evec[81], void *work);
 
+/* ---- The stages' arrays, in the caller's workspace ---- */
+
+/*
+ * The fixed-size arrays of the stages (normal equations, Cholesky factors, eigen
+ * arrays, ...) live in one scratch region that solve.c carves from the caller's
+ * workspace, not on the stack, so that flowcal_solve()'s stack stays small (issue 13).
+ * Each stage's arrays are a struct; a stage that calls another holds the callee's
+ * struct as a member, so nested stages use disjoint slices, and stages that run one
+ * after the other share the region (flowcal_scratch, a union). Only flowcal_real
+ * members, so sizeof(flowcal_scratch) is FLOWCAL_WORKSPACE_SCRATCH_REALS reals with no
+ * padding, and the real's alignment (solve.c's) is all it needs. No array here holds
+ * anything from one call of its stage to the next.
+ */
+
+/* flowcal_block_jackknife() (uncertainty.c). */
+typedef struct flowcal_jk_ws {
+    flowcal_real D[9 * 7];              /* the pair's derivative at the key */
+    flowcal_real jk[7 * 7];             /* the jackknife covariance */
+    flowcal_real mean[7], m2[7 * 7];    /* Welford's running mean and outer products */
+    flowcal_real Hb[7 * 7], L[7 * 7];   /* one cell: H - H_b and its factor */
+    flowcal_real gb[7], x[7], dx[7], Hd[7];
+} flowcal_jk_ws;
+
+/* flowcal_refine() (refine.c), with the jackknife it calls. */
+typedef struct flowcal_refine_ws {
+    flowcal_real H[7 * 7], Hd[7], g[7]; /* normal equations and H's diagonal */
+    flowcal_real L[7 * 7];              /* Cholesky factor of the damped H */
+    flowcal_real D[9 * 7];              /* evaluate()'s derivative of the pair */
+    flowcal_real cov[7 * 7], G[7][7];   /* covariance and the reported quantities' gradients */
+    flowcal_jk_ws jk;
+} flowcal_refine_ws;
+
+/* The whole region: the stages of flowcal_solve() that run one after another. */
+typedef union flowcal_scratch {
+    flowcal_refine_ws refine;
+} flowcal_scratch;
+
 /* ---- What the fitting stages share ---- */
 
 /* The data as the fitting stages see them, passed first to each (as littlefs passes
  * lfs_t): the samples, their normalisation, the distance and the noise ratio squared
- * in those units, the options, and the eigen-solver's FLOWCAL_EIGEN_WORKSPACE bytes
- * (may be NULL for Jacobi). */
+ * in those units, the options, the eigen-solver's FLOWCAL_EIGEN_WORKSPACE bytes
+ * (may be NULL for Jacobi) and the stages' arrays. */
 typedef struct flowcal_ctx {
     const flowcal_flow *flow;
     size_t n;
@@ -156,6 +193,7 @@ typedef struct flowcal_ctx {
     flowcal_real kappa2;
     const flowcal_options *opt;
     void *eig_work;
+    flowcal_scratch *ws;
 } flowcal_ctx;
 
 /* ---- constraint.c: the cubic constraint w^T C w = 0 (eq. 13, §7.3) ---- */
@@ -289,13 +327,13 @@ void flowcal_key_to_cw(const flowcal_key *key, flowcal_cw *cw);
  * the residual variance, when the samples fill too few cells), 0 for held parameters,
  * FLOWCAL_REAL_MAX for directions the data do not fix; and sd[6] that of f from s^2
  * H^-1 alone, the spread the noise would give. cost (may be NULL) gets the final sum
- * of rho.
+ * of rho. ws: the arrays, in the workspace.
  */
 flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
                               const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
                               flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
                               flowcal_key *key, flowcal_real sd[7], flowcal_real *cost,
-                              uint32_t *iterations);
+                              uint32_t *iterations, flowcal_refine_ws *ws);
 
 /* The pieces of refine.c that uncertainty.c shares (7 = the refinement's coordinates:
  * f, fdot, f omega1, f omega2, omega3 and two angles of the epipole): D, the pair's
@@ -324,12 +362,14 @@ void flowcal_refine_chol_solve(const flowcal_real L[7 * 7], flowcal_real x[7]);
  * Returns 1 with cov (7 x 7, row-major, in the refinement's coordinates, 0 in held
  * rows and columns) the jackknife covariance; 0, cov untouched, when fewer than 6 cells
  * hold samples (the caller keeps s^2 H^-1); -1, cov untouched, when without some cell
- * H is not positive definite (the data without it do not fix theta).
+ * H is not positive definite (the data without it do not fix theta). ws: the arrays,
+ * in the workspace.
  */
 int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *use,
                             const flowcal_norm *Tc, flowcal_real kappa, flowcal_model model,
                             const flowcal_key *key, const flowcal_real H[7 * 7],
-                            const flowcal_real g[7], flowcal_real cov[7 * 7]);
+                            const flowcal_real g[7], flowcal_real cov[7 * 7],
+                            flowcal_jk_ws *ws);
 
 /* The calibrated case: omega and v from cw (principal point at the origin) when f is
  * known, by least squares on eq. (10) with fdot = 0; v3 >= 0. NO_TRANSLATION when W

@@ -196,6 +196,7 @@ typedef struct problem {
     flowcal_real c2;
     flowcal_model model;
     int newton; /* H with Tukey's rho'' rather than the IRLS weight (see evaluate()) */
+    flowcal_real *D; /* evaluate()'s 9 x NP derivative of the pair, in the workspace */
 } problem;
 
 /* D (9 x NP, row-major): the pair's derivative along each parameter at k, 0 when held. */
@@ -264,7 +265,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
                              flowcal_real Hd[NP], flowcal_real g[NP], size_t *used)
 {
     flowcal_cw cw;
-    flowcal_real D[9 * NP], cost = 0;
+    flowcal_real *D = p->D, cost = 0;
     const flowcal_real kap = p->kappa;
     size_t i, cnt = 0;
     int a, b;
@@ -481,10 +482,11 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                               const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
                               flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
                               flowcal_key *key, flowcal_real sd[7], flowcal_real *cost_out,
-                              uint32_t *iterations)
+                              uint32_t *iterations, flowcal_refine_ws *ws)
 {
     problem p;
-    flowcal_real H[NP * NP], Hd[NP], g[NP], L[NP * NP], cost, lambda = FLOWCAL_R(1e-4);
+    flowcal_real *H = ws->H, *Hd = ws->Hd, *g = ws->g, *L = ws->L, cost;
+    flowcal_real lambda = FLOWCAL_R(1e-4);
     size_t used = 0;
     uint32_t it;
     int j, free_count = 0;
@@ -496,6 +498,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
     p.c2 = c2;
     p.model = model;
     p.newton = 0;
+    p.D = ws->D;
     for (j = 0; j < NP; j++) {
         free_count += is_free(model, j);
     }
@@ -564,7 +567,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
         flowcal_real s2 = (used > (size_t)free_count)
                               ? FLOWCAL_R(2) * cost / (flowcal_real)(used - (size_t)free_count)
                               : FLOWCAL_R(0);
-        flowcal_real cov[NP * NP], G[NP][NP];
+        flowcal_real *cov = ws->cov, (*G)[NP] = ws->G;
         /* Without a positive pivot, a ridge at rounding level: a near-exact fit in
          * single precision (nine clean samples) rounds H's weakest direction away,
          * and the ridge bounds its variance by s^2 / (64 eps H_ii), still tiny when
@@ -590,7 +593,8 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
              * differences), and the block jackknife sees them (uncertainty.c): its
              * covariance of the coordinates replaces cov when the samples fill enough
              * cells; a cell that alone fixes a direction leaves theta undetermined. */
-            if (flowcal_block_jackknife(flow, n, use, Tc, p.kappa, model, key, H, g, cov) < 0) {
+            if (flowcal_block_jackknife(flow, n, use, Tc, p.kappa, model, key, H, g, cov,
+                                        &ws->jk) < 0) {
                 ok = 0;
             }
         }

@@ -102,6 +102,13 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
     return n * per + FLOWCAL_WORKSPACE_FIXED;
 }
 
+/* The public size counts the stages' arrays exactly (only reals: no padding). */
+typedef char flowcal_scratch_size_check[(sizeof(flowcal_scratch) ==
+                                         FLOWCAL_WORKSPACE_SCRATCH_REALS *
+                                             sizeof(flowcal_real))
+                                            ? 1
+                                            : -1];
+
 static flowcal_status check_options(const flowcal_options *o)
 {
     if (!FLOWCAL_ISFINITE(o->cx) || !FLOWCAL_ISFINITE(o->cy) ||
@@ -149,13 +156,13 @@ static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
 static flowcal_status refine_start(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
                                    const flowcal_options *opt, flowcal_real kappa2,
                                    flowcal_real c2, flowcal_key *key, flowcal_real *cost,
-                                   uint32_t *iterations)
+                                   uint32_t *iterations, flowcal_scratch *ws)
 {
     if (opt->model != FLOWCAL_MODEL_FREE) {
         key->fdot = 0; /* the seed's fdot is noise on constant-focal flow */
     }
     return flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
-                          opt->tolerance, key, NULL, cost, iterations);
+                          opt->tolerance, key, NULL, cost, iterations, &ws->refine);
 }
 
 /* The standard deviations: the normal equations of least squares on the mask at key
@@ -165,14 +172,14 @@ static flowcal_status refine_start(const flowcal_flow *flow, size_t n, const flo
 static flowcal_status finish_key(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
                                  const flowcal_options *opt, flowcal_real kappa2,
                                  const uint8_t *mask, flowcal_key *key, flowcal_real sd[7],
-                                 uint32_t *iterations)
+                                 uint32_t *iterations, flowcal_scratch *ws)
 {
     if (opt->model != FLOWCAL_MODEL_FREE) {
         key->fdot = 0;
     }
     return flowcal_refine(flow, n, mask, Tc, kappa2, opt->model, FLOWCAL_R(0),
                           opt->robust ? 0u : opt->max_iterations, opt->tolerance, key, sd,
-                          NULL, iterations);
+                          NULL, iterations, &ws->refine);
 }
 
 /* The calibration frame: the normalised one (scale s, time unit tau, where every
@@ -254,7 +261,8 @@ static size_t behind(const flowcal_flow *flow, size_t n, const uint8_t *mask,
 static int choose_fixed(const flowcal_flow *flow, size_t n, const uint8_t *mask,
                         const flowcal_norm *Tc, const flowcal_options *opt,
                         flowcal_real kappa2, flowcal_real c2, const flowcal_key *key,
-                        const flowcal_real sd[6], flowcal_key *kz, uint32_t *iterations)
+                        const flowcal_real sd[6], flowcal_key *kz, uint32_t *iterations,
+                        flowcal_scratch *ws)
 {
     size_t used = count_marked(mask, n);
     /* sd 0 with fdot != 0: exact flow, which fixes fdot; FLOWCAL_REAL_MAX: it does not */
@@ -277,7 +285,7 @@ static int choose_fixed(const flowcal_flow *flow, size_t n, const uint8_t *mask,
     if (used <= 7u ||
         flowcal_refine(flow, n, (c2 > 0) ? NULL : mask, Tc, kappa2,
                        FLOWCAL_MODEL_FIXED_FOCAL, c2, opt->max_iterations, opt->tolerance,
-                       kz, NULL, NULL, &it) != FLOWCAL_OK) {
+                       kz, NULL, NULL, &it, &ws->refine) != FLOWCAL_OK) {
         return 0; /* the zooming answer stands */
     }
     *iterations += it;
@@ -301,7 +309,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              flowcal_real *depth, flowcal_real *points)
 {
     flowcal_options opt;
-    flowcal_ctx cx = {NULL, 0, {0, 0, 1, 1}, FLOWCAL_W_SAMPSON, 1, NULL, NULL};
+    flowcal_ctx cx = {NULL, 0, {0, 0, 1, 1}, FLOWCAL_W_SAMPSON, 1, NULL, NULL, NULL};
     flowcal_cw cw, pix, cal;
     flowcal_key key;
     flowcal_norm Tc;
@@ -367,14 +375,16 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         return st;
     }
 
-    /* Carve the workspace: n aligned reals, with a rolling shutter n flow samples,
-     * then the n-byte mask, then the eigen-solver's FLOWCAL_EIGEN_WORKSPACE bytes (none
-     * for Jacobi; it aligns them itself). The size already holds the padding
-     * (FLOWCAL_WORKSPACE_FIXED >= 256 >= alignment). */
+    /* Carve the workspace, aligned for the real type: the stages' arrays
+     * (flowcal_scratch, FLOWCAL_WORKSPACE_SCRATCH_REALS reals), then n reals, with a
+     * rolling shutter n flow samples, then the n-byte mask, then the eigen-solver's
+     * FLOWCAL_EIGEN_WORKSPACE bytes (none for Jacobi; it aligns them itself). The size
+     * already holds the padding (256 >= alignment in FLOWCAL_WORKSPACE_FIXED). */
     base = (uintptr_t)work;
     pad = (size_t)((sizeof(flowcal_real) - base % sizeof(flowcal_real)) %
                    sizeof(flowcal_real));
-    scratch = (flowcal_real *)(void *)((unsigned char *)work + pad);
+    cx.ws = (flowcal_scratch *)(void *)((unsigned char *)work + pad);
+    scratch = (flowcal_real *)(void *)(cx.ws + 1);
     mask = (uint8_t *)(void *)(scratch + n);
     if (opt.line_delay != 0) {
         /* A rolling shutter's velocities made a global shutter's (rolling_shutter.c),
@@ -457,7 +467,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             flowcal_key_to_cw(&key, &kc);
             sigma_c = flowcal_masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
             c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
-            have1 = refine_start(flow, n, &Tc, &opt, ks2, c2, &key, &cost, &refine_it) ==
+            have1 = refine_start(flow, n, &Tc, &opt, ks2, c2, &key, &cost, &refine_it, cx.ws) ==
                     FLOWCAL_OK;
         }
         have2 = flowcal_fit(&cx, NULL, FIT_STEPS, &all, &it2) == FLOWCAL_OK &&
@@ -476,11 +486,11 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             uint32_t it3 = 0;
             probe.max_iterations = (opt.max_iterations < PROBE_ITERATIONS) ? opt.max_iterations
                                                                              : PROBE_ITERATIONS;
-            have2 = refine_start(flow, n, &Tc, &probe, ks2, c2, &k2, &cost2, &it2) ==
+            have2 = refine_start(flow, n, &Tc, &probe, ks2, c2, &k2, &cost2, &it2, cx.ws) ==
                     FLOWCAL_OK && (!have1 || cost2 < cost);
             if (have2 && it2 == probe.max_iterations && opt.max_iterations > it2) {
                 probe.max_iterations = opt.max_iterations - it2;
-                have2 = refine_start(flow, n, &Tc, &probe, ks2, c2, &k2, &cost2, &it3) ==
+                have2 = refine_start(flow, n, &Tc, &probe, ks2, c2, &k2, &cost2, &it3, cx.ws) ==
                         FLOWCAL_OK && (!have1 || cost2 < cost);
                 it2 += it3;
             }
@@ -504,13 +514,14 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK && opt.refine) {
         uint32_t it = 0;
         flowcal_key kz;
-        st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it);
+        st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it, cx.ws);
         refine_it += it;
         if (st == FLOWCAL_OK && auto_model &&
-            choose_fixed(flow, n, mask, &Tc, &opt, ks2, c2_lm, &key, sd, &kz, &refine_it)) {
+            choose_fixed(flow, n, mask, &Tc, &opt, ks2, c2_lm, &key, sd, &kz, &refine_it,
+                         cx.ws)) {
             opt.model = FLOWCAL_MODEL_FIXED_FOCAL;
             key = kz;
-            st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it);
+            st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it, cx.ws);
             refine_it += it;
         }
     }

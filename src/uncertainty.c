@@ -70,7 +70,7 @@ typedef struct jk_data {
     flowcal_real kappa;
     flowcal_model model;
     flowcal_cw cw;
-    flowcal_real D[9 * NP];
+    const flowcal_real *D;
     flowcal_real lo[2], span[2];
 } jk_data;
 
@@ -78,10 +78,13 @@ typedef struct jk_data {
  * flowcal_block_jackknife()) into cov; returns the number of cells with samples, or
  * -1 when without one of them H - H_b is not positive definite. */
 static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * NP],
-                          const flowcal_real g[NP], flowcal_real cov[NP * NP])
+                          const flowcal_real g[NP], flowcal_real cov[NP * NP],
+                          flowcal_jk_ws *ws)
 {
     /* Welford's running mean and sum of outer products: no step is stored */
-    flowcal_real mean[NP], m2[NP * NP];
+    flowcal_real *mean = ws->mean, *m2 = ws->m2;
+    flowcal_real *Hb = ws->Hb, *gb = ws->gb, *L = ws->L, *x = ws->x, *dx = ws->dx,
+                 *Hd = ws->Hd;
     int b, a, j, cells = 0;
     size_t i;
     for (j = 0; j < NP; j++) {
@@ -91,7 +94,6 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
         m2[j] = 0;
     }
     for (b = 0; b < grid * grid; b++) {
-        flowcal_real Hb[NP * NP], gb[NP], L[NP * NP], x[NP], dx[NP], Hd[NP];
         size_t members = 0;
         for (j = 0; j < NP * NP; j++) {
             Hb[j] = 0;
@@ -171,10 +173,11 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
 int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *use,
                             const flowcal_norm *Tc, flowcal_real kappa, flowcal_model model,
                             const flowcal_key *key, const flowcal_real H[NP * NP],
-                            const flowcal_real g[NP], flowcal_real cov[NP * NP])
+                            const flowcal_real g[NP], flowcal_real cov[NP * NP],
+                            flowcal_jk_ws *ws)
 {
     jk_data p;
-    flowcal_real hi[2] = {0, 0}, jk[NP * NP];
+    flowcal_real hi[2] = {0, 0}, *jk = ws->jk;
     size_t i, used = 0;
     int a, j, first = 1, cells;
     p.flow = flow;
@@ -186,7 +189,8 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
     p.lo[0] = 0;
     p.lo[1] = 0;
     flowcal_key_to_cw(key, &p.cw);
-    flowcal_refine_derivative(key, model, p.D);
+    flowcal_refine_derivative(key, model, ws->D);
+    p.D = ws->D;
     /* the box of the samples in use */
     for (i = 0; i < n; i++) {
         flowcal_real m[2], md[2];
@@ -217,7 +221,7 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
             p.span[a] = FLOWCAL_R(1); /* all in one column (or row): one cell across */
         }
     }
-    cells = jackknife_grid(&p, GRID, H, g, jk);
+    cells = jackknife_grid(&p, GRID, H, g, jk, ws);
     if (cells < 0) {
         return -1;
     }

@@ -133,7 +133,10 @@ static void test_workspace(void **state)
     make_scene();
     need = flowcal_workspace_size(N, &g_opt);
     assert_true(need == FLOWCAL_WORKSPACE_SIZE(N));
-    assert_true(need <= (size_t)N * (sizeof(flowcal_real) + 1u) + 1024u + FLOWCAL_EIGEN_WORKSPACE);
+    /* n reals, n bytes, the stages' arrays and the eigen-solver's, and little more */
+    assert_true(need <= (size_t)N * (sizeof(flowcal_real) + 1u) + 1024u +
+                            FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) +
+                            FLOWCAL_EIGEN_WORKSPACE);
     assert_int_equal(solve_n(N, need - 1u), FLOWCAL_ERR_WORKSPACE);
     assert_int_equal(solve_n(N, 0), FLOWCAL_ERR_WORKSPACE);
     assert_int_equal(solve_n(N, need), FLOWCAL_OK);

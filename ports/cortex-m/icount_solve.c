@@ -56,6 +56,7 @@ static flowcal_flow g_flow[ICOUNT_N];
 static unsigned char g_work[FLOWCAL_WORKSPACE_SIZE(ICOUNT_N)];
 static uint8_t g_inl[ICOUNT_N], g_mask[ICOUNT_N];
 static flowcal_real g_scratch[ICOUNT_N], g_depth[ICOUNT_N], g_points[3 * ICOUNT_N];
+static flowcal_scratch g_ws; /* the stages' arrays (solve.c carves them from its workspace) */
 static uint32_t g_overhead;
 
 #define BARRIER() __asm__ volatile("" ::: "memory")
@@ -176,6 +177,7 @@ int main(void)
     cx.wt = wt;
     cx.opt = &opt;
     cx.eig_work = NULL;
+    cx.ws = &g_ws;
     MEASURE(a, st = flowcal_normalize_fit(g_flow, n, NULL, g_scratch, &T));
     if (st != FLOWCAL_OK) {
         goto stage_failed;

@@ -51,7 +51,8 @@ flowcal_status oracle_fit(const flowcal_flow *fl, size_t n, const flowcal_norm &
                           const flowcal_options &opt, flowcal_real kappa2,
                           flowcal_cw *cw, uint32_t *iters, void *eig_work)
 {
-    flowcal_ctx cx = {fl, n, T, FLOWCAL_W_SAMPSON, kappa2, &opt, eig_work};
+    flowcal_scratch ws; /* the stages' arrays, as solve.c carves them */
+    flowcal_ctx cx = {fl, n, T, FLOWCAL_W_SAMPSON, kappa2, &opt, eig_work, &ws};
     return flowcal_fit(&cx, nullptr, opt.max_iterations, cw, iters);
 }
 
