@@ -10,7 +10,7 @@
 int bench_eigen9_d(const double *A, double *eval, double *evec);
 int bench_eigen9_f(const float *A, float *eval, float *evec);
 
-flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
+flowcal_status flowcal_eigen9(flowcal_real A[81], flowcal_real eval[9],
                               flowcal_real evec[81], void *work)
 {
     int i;

@@ -36,7 +36,7 @@ typedef char flowcal_eigen_workspace_fits
       FLOWCAL_EIGEN_WORKSPACE && (N_INT * sizeof(lapack_int)) % sizeof(lreal) == 0 &&
       ALIGN <= 8u) ? 1 : -1];
 
-flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
+flowcal_status flowcal_eigen9(flowcal_real A[81], flowcal_real eval[9],
                               flowcal_real evec[81], void *work)
 {
     unsigned char *base;

@@ -136,10 +136,11 @@ flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
                                flowcal_real evec[81], uint32_t *sweeps);
 
 /* The eigen-solver the pipeline uses (Jacobi, or LAPACKE when configured), as
- * flowcal_jacobi9(). work: FLOWCAL_EIGEN_WORKSPACE bytes (flowcal_config.h), any
+ * flowcal_jacobi9(), except that A's contents are unspecified on return (Jacobi
+ * works in it). work: FLOWCAL_EIGEN_WORKSPACE bytes (flowcal_config.h), any
  * alignment, its contents unspecified on return; may be NULL when that is 0. Every
  * caller below that takes an eig_work passes it on to here. */
-flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
+flowcal_status flowcal_eigen9(flowcal_real A[81], flowcal_real eval[9],
                               flowcal_real evec[81], void *work);
 
 /* ---- The stages' arrays, in the caller's workspace ---- */
@@ -155,6 +156,40 @@ flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
  * padding, and the real's alignment (solve.c's) is all it needs. No array here holds
  * anything from one call of its stage to the next.
  */
+
+/* flowcal_fit(), flowcal_fit_step() and flowcal_fit_step_warm() (irls.c): the normal
+ * matrix, which the eigen-solve takes over as its working copy, and the eigenpairs or
+ * inverse iteration's Cholesky factor. */
+typedef struct flowcal_fit_ws {
+    flowcal_real M[81];
+    union {
+        struct {
+            flowcal_real eval[9], evec[81];
+        } eig;
+        flowcal_real L[81];
+    } u;
+} flowcal_fit_ws;
+
+/* flowcal_seven_point_ws() (seven_point.c): the Householder QR of the sample's 9 x 7
+ * transpose, and the null space's two vectors with their sum and difference. */
+typedef struct flowcal_seven_ws {
+    flowcal_real B[9][7], vj[7][9], beta[7];
+    flowcal_real n1[9], n2[9], ep[9], em[9];
+} flowcal_seven_ws;
+
+/* flowcal_lmeds() (lmeds.c): one sample's design rows and its candidates. */
+typedef struct flowcal_lmeds_ws {
+    flowcal_real rows[63];
+    flowcal_cw cand[3];
+    flowcal_seven_ws seven;
+} flowcal_lmeds_ws;
+
+/* The robust estimate and the fits (lmeds.c, irls.c): LMedS calls the fits, so they
+ * have slices of their own. */
+typedef struct flowcal_est_ws {
+    flowcal_fit_ws fit;
+    flowcal_lmeds_ws lmeds;
+} flowcal_est_ws;
 
 /* flowcal_block_jackknife() (uncertainty.c). */
 typedef struct flowcal_jk_ws {
@@ -176,6 +211,7 @@ typedef struct flowcal_refine_ws {
 
 /* The whole region: the stages of flowcal_solve() that run one after another. */
 typedef union flowcal_scratch {
+    flowcal_est_ws est;
     flowcal_refine_ws refine;
 } flowcal_scratch;
 
@@ -218,6 +254,10 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
 /* From the seven design rows (u . e = 0; row k at rows[9k]), the 1 to 3 normalised pairs on the 2-D null
  * space that satisfy eq. (13). Returns their number; 0 for a rank-deficient sample. */
 int flowcal_seven_point(const flowcal_real rows[63], flowcal_cw out[3]);
+/* The same with its arrays in ws (the pipeline's; flowcal_seven_point() holds them on
+ * its stack). */
+int flowcal_seven_point_ws(const flowcal_real rows[63], flowcal_cw out[3],
+                           flowcal_seven_ws *ws);
 
 /* ---- robust.c: robust scale and the inlier test ---- */
 

@@ -64,9 +64,10 @@ static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
 static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *use,
                            const flowcal_norm *T, const flowcal_cw *weights,
                            flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
-                           flowcal_real tol, flowcal_cw *out, void *eig_work)
+                           flowcal_real tol, flowcal_cw *out, void *eig_work,
+                           flowcal_fit_ws *ws)
 {
-    flowcal_real M[81], eval[9], evec[81];
+    flowcal_real *M = ws->M, *eval = ws->u.eig.eval, *evec = ws->u.eig.evec;
     flowcal_status st;
     size_t used = flowcal_normal_matrix(flow, n, use, T, weights, wt, kappa2, c2, M);
     if (used < FLOWCAL_MIN_POINTS) {
@@ -106,10 +107,13 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
  * not positive definite even so (a sample set that fixes nothing).
  */
 #define WARM_STEPS 2
-static int inverse_iteration(const flowcal_real M[81], flowcal_real e[9])
+static int inverse_iteration(const flowcal_real M[81], flowcal_real e[9], flowcal_real L[81])
 {
-    flowcal_real L[81] = {0}, tr = 0, ridge;
+    flowcal_real tr = 0, ridge;
     int i, j, k, it;
+    for (i = 0; i < 81; i++) {
+        L[i] = 0;
+    }
     for (i = 0; i < 9; i++) {
         tr += M[i * 9 + i];
     }
@@ -161,14 +165,15 @@ static int inverse_iteration(const flowcal_real M[81], flowcal_real e[9])
 flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
                                      flowcal_real c2, const flowcal_cw *start, flowcal_cw *cw)
 {
-    flowcal_real M[81], e[9];
+    flowcal_fit_ws *ws = &cx->ws->est.fit;
+    flowcal_real *M = ws->M, e[9];
     if (flowcal_normal_matrix(cx->flow, cx->n, use, &cx->T, start, cx->wt, cx->kappa2, c2,
                               M) <
         FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
     flowcal_cw_to_vec(start, e);
-    if (!inverse_iteration(M, e)) {
+    if (!inverse_iteration(M, e, ws->u.L)) {
         return FLOWCAL_ERR_DEGENERATE_DATA;
     }
     flowcal_cw_from_vec(e, cw);
@@ -179,7 +184,7 @@ flowcal_status flowcal_fit_step(const flowcal_ctx *cx, const uint8_t *use,
                                 const flowcal_cw *weights, flowcal_cw *cw)
 {
     return step(cx->flow, cx->n, use, &cx->T, weights, cx->wt, cx->kappa2, 0,
-                cx->opt->degeneracy_tol, cw, cx->eig_work);
+                cx->opt->degeneracy_tol, cw, cx->eig_work, &cx->ws->est.fit);
 }
 
 flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t max_steps,
@@ -192,17 +197,18 @@ flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t m
     const flowcal_weighting wt = cx->wt;
     const flowcal_real kappa2 = cx->kappa2;
     void *eig_work = cx->eig_work;
+    flowcal_fit_ws *ws = &cx->ws->est.fit;
     flowcal_real tol = opt->degeneracy_tol;
     flowcal_status st;
     uint32_t it = 0;
 
-    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, cw, eig_work);
+    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, cw, eig_work, ws);
     if (st == FLOWCAL_OK && opt->estimator != FLOWCAL_EST_J1) {
         for (it = 1; it <= max_steps; it++) {
             flowcal_real e0[9], e1[9], dot = 0;
             flowcal_cw next;
             int i;
-            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, &next, eig_work);
+            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, &next, eig_work, ws);
             if (st != FLOWCAL_OK) {
                 break;
             }

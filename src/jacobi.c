@@ -47,16 +47,19 @@ static void rotate(flowcal_real a[N][N], flowcal_real v[N][N], int p, int q)
     }
 }
 
-flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
-                               flowcal_real evec[81], uint32_t *sweeps)
+/* The solve in place: A is rotated to diagonal in its own storage (a), and the
+ * rotations accumulate in evec (v, columns the eigenvectors), which the end transposes
+ * and sorts in place, so that the pipeline's solve needs no 9x9 array of its own. */
+static flowcal_status jacobi_in_place(flowcal_real A[81], flowcal_real eval[9],
+                                      flowcal_real evec[81], uint32_t *sweeps)
 {
-    flowcal_real a[N][N], v[N][N], norm2 = 0, floor_abs;
+    flowcal_real (*a)[N] = (flowcal_real (*)[N])A, (*v)[N] = (flowcal_real (*)[N])evec;
+    flowcal_real norm2 = 0, floor_abs;
     uint32_t sweep;
     int i, j, p, q, converged = 0;
 
     for (i = 0; i < N; i++) {
         for (j = 0; j < N; j++) {
-            a[i][j] = A[i * N + j];
             v[i][j] = (i == j) ? FLOWCAL_R(1) : FLOWCAL_R(0);
             norm2 += a[i][j] * a[i][j];
         }
@@ -99,7 +102,8 @@ flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
     }
     /* Sort ascending (insertion sort over 9 indices). */
     {
-        int order[N];
+        int order[N], done[N];
+        flowcal_real row[N];
         for (i = 0; i < N; i++) {
             order[i] = i;
         }
@@ -113,21 +117,50 @@ flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
             order[j + 1] = key;
         }
         for (i = 0; i < N; i++) {
-            int k = order[i];
-            eval[i] = a[k][k];
+            eval[i] = a[order[i]][order[i]];
+            done[i] = 0;
+            for (j = i + 1; j < N; j++) { /* transpose: row k the eigenvector k */
+                flowcal_real t = v[i][j];
+                v[i][j] = v[j][i];
+                v[j][i] = t;
+            }
+        }
+        for (i = 0; i < N; i++) { /* row i <- row order[i], one cycle at a time */
+            int k;
+            if (done[i]) {
+                continue;
+            }
             for (j = 0; j < N; j++) {
-                evec[i * N + j] = v[j][k];
+                row[j] = v[i][j];
+            }
+            for (p = i; !done[p]; p = k) {
+                k = order[p];
+                done[p] = 1;
+                for (j = 0; j < N; j++) {
+                    v[p][j] = (k == i) ? row[j] : v[k][j];
+                }
             }
         }
     }
     return FLOWCAL_OK;
 }
 
+flowcal_status flowcal_jacobi9(const flowcal_real A[81], flowcal_real eval[9],
+                               flowcal_real evec[81], uint32_t *sweeps)
+{
+    flowcal_real a[N * N];
+    int i;
+    for (i = 0; i < N * N; i++) {
+        a[i] = A[i];
+    }
+    return jacobi_in_place(a, eval, evec, sweeps);
+}
+
 #if !FLOWCAL_USE_LAPACKE
-flowcal_status flowcal_eigen9(const flowcal_real A[81], flowcal_real eval[9],
+flowcal_status flowcal_eigen9(flowcal_real A[81], flowcal_real eval[9],
                               flowcal_real evec[81], void *work)
 {
-    (void)work; /* Jacobi's arrays are on its stack: FLOWCAL_EIGEN_WORKSPACE is 0 */
-    return flowcal_jacobi9(A, eval, evec, NULL);
+    (void)work; /* Jacobi works in A and evec: FLOWCAL_EIGEN_WORKSPACE is 0 */
+    return jacobi_in_place(A, eval, evec, NULL);
 }
 #endif

@@ -244,6 +244,7 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
     const size_t n = cx->n;
     const flowcal_norm *T = &cx->T;
     const flowcal_options *opt = cx->opt;
+    flowcal_lmeds_ws *ws = &cx->ws->est.lmeds;
     /* Rounding floor for sigma in normalised units (data are O(1) there): exact data
      * would otherwise put the threshold at zero and call every point an outlier. */
     const flowcal_real sigma_floor = flowcal_sigma_floor(cx->kappa2);
@@ -270,8 +271,8 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
     }
     for (s = 0; s < m; s++) {
         uint32_t idx[7];
-        flowcal_real rows[63];
-        flowcal_cw cand[3];
+        flowcal_real *rows = ws->rows;
+        flowcal_cw *cand = ws->cand;
         int nc, c;
         flowcal_sample7(&state, count, idx);
         for (c = 0; c < 7; c++) {
@@ -282,7 +283,7 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
             flowcal_normalize_point(T, &flow[j], pm, pd);
             flowcal_design_row(pm, pd, &rows[9u * (size_t)c]);
         }
-        nc = flowcal_seven_point(rows, cand);
+        nc = flowcal_seven_point_ws(rows, cand, &ws->seven);
         for (c = 0; c < nc; c++) {
             flowcal_real med = score(cx, &cand[c], count, stride, half, best, scratch);
             if (med < best) {

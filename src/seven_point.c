@@ -19,9 +19,9 @@ static flowcal_real form_at(const flowcal_real e[9])
  * pivot that is zero to rounding (the sample fixes less than seven constraints).
  */
 static int null_space(const flowcal_real rows[63], flowcal_real n1[9],
-                      flowcal_real n2[9])
+                      flowcal_real n2[9], flowcal_seven_ws *ws)
 {
-    flowcal_real B[9][7], vj[7][9], beta[7], big = 0;
+    flowcal_real (*B)[7] = ws->B, (*vj)[9] = ws->vj, *beta = ws->beta, big = 0;
     int i, j, k;
     for (i = 0; i < 9; i++) {
         for (j = 0; j < 7; j++) {
@@ -87,9 +87,17 @@ static int null_space(const flowcal_real rows[63], flowcal_real n1[9],
 
 int flowcal_seven_point(const flowcal_real rows[63], flowcal_cw out[3])
 {
-    flowcal_real n1[9], n2[9], ep[9], em[9], f0, f3, fp, fm, a1, a2, t[3];
+    flowcal_seven_ws ws;
+    return flowcal_seven_point_ws(rows, out, &ws);
+}
+
+int flowcal_seven_point_ws(const flowcal_real rows[63], flowcal_cw out[3],
+                           flowcal_seven_ws *ws)
+{
+    flowcal_real *n1 = ws->n1, *n2 = ws->n2, *ep = ws->ep, *em = ws->em;
+    flowcal_real f0, f3, fp, fm, a1, a2, t[3];
     int i, k, nr, count = 0, flip;
-    if (!null_space(rows, n1, n2)) {
+    if (!null_space(rows, n1, n2, ws)) {
         return 0;
     }
     for (i = 0; i < 9; i++) {

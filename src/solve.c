@@ -151,17 +151,18 @@ static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
     return (sd >= FLOWCAL_REAL_MAX) ? FLOWCAL_REAL_MAX : sd / unit;
 }
 
-/* The Tukey refinement of one start (c2 = (FLOWCAL_TUKEY_C sigma)^2, over all samples); its
- * final cost into *cost. */
+/* The Tukey refinement of one start (c2 = (FLOWCAL_TUKEY_C sigma)^2, over all samples), at
+ * most max_iterations steps; its final cost into *cost. */
 static flowcal_status refine_start(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
-                                   const flowcal_options *opt, flowcal_real kappa2,
+                                   const flowcal_options *opt, uint32_t max_iterations,
+                                   flowcal_real kappa2,
                                    flowcal_real c2, flowcal_key *key, flowcal_real *cost,
                                    uint32_t *iterations, flowcal_scratch *ws)
 {
     if (opt->model != FLOWCAL_MODEL_FREE) {
         key->fdot = 0; /* the seed's fdot is noise on constant-focal flow */
     }
-    return flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, opt->max_iterations,
+    return flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, max_iterations,
                           opt->tolerance, key, NULL, cost, iterations, &ws->refine);
 }
 
@@ -467,7 +468,8 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             flowcal_key_to_cw(&key, &kc);
             sigma_c = flowcal_masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
             c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
-            have1 = refine_start(flow, n, &Tc, &opt, ks2, c2, &key, &cost, &refine_it, cx.ws) ==
+            have1 = refine_start(flow, n, &Tc, &opt, opt.max_iterations, ks2, c2, &key, &cost,
+                                 &refine_it, cx.ws) ==
                     FLOWCAL_OK;
         }
         have2 = flowcal_fit(&cx, NULL, FIT_STEPS, &all, &it2) == FLOWCAL_OK &&
@@ -482,15 +484,15 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
              * if it is below the first start's cost by then: a start in a worse basin
              * (with gross outliers the plain fit's) does not get there, and would
              * otherwise take the full max_iterations to say so. */
-            flowcal_options probe = opt;
             uint32_t it3 = 0;
-            probe.max_iterations = (opt.max_iterations < PROBE_ITERATIONS) ? opt.max_iterations
-                                                                             : PROBE_ITERATIONS;
-            have2 = refine_start(flow, n, &Tc, &probe, ks2, c2, &k2, &cost2, &it2, cx.ws) ==
+            uint32_t probe = (opt.max_iterations < PROBE_ITERATIONS) ? opt.max_iterations
+                                                                      : PROBE_ITERATIONS;
+            have2 = refine_start(flow, n, &Tc, &opt, probe, ks2, c2, &k2, &cost2, &it2, cx.ws) ==
                     FLOWCAL_OK && (!have1 || cost2 < cost);
-            if (have2 && it2 == probe.max_iterations && opt.max_iterations > it2) {
-                probe.max_iterations = opt.max_iterations - it2;
-                have2 = refine_start(flow, n, &Tc, &probe, ks2, c2, &k2, &cost2, &it3, cx.ws) ==
+            if (have2 && it2 == probe && opt.max_iterations > it2) {
+                probe = opt.max_iterations - it2;
+                have2 = refine_start(flow, n, &Tc, &opt, probe, ks2, c2, &k2, &cost2, &it3,
+                                     cx.ws) ==
                         FLOWCAL_OK && (!have1 || cost2 < cost);
                 it2 += it3;
             }
