@@ -253,11 +253,12 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  *     static unsigned char work[FLOWCAL_WORKSPACE_SIZE(200)];
  * or, with a rolling shutter (opt.line_delay != 0), FLOWCAL_WORKSPACE_SIZE_RS(200),
  * which is enough for every option. The fixed part is 256 bytes (room to align),
- * the stages' fixed-size arrays (normal equations, factors, eigen arrays: they are
- * kept here rather than on the stack, FLOWCAL_WORKSPACE_SCRATCH_REALS reals) and what
+ * the pipeline's fixed-size arrays and structs (normal equations, factors, eigen
+ * arrays, the starts' estimates: they are kept here rather than on the stack,
+ * FLOWCAL_WORKSPACE_SCRATCH_REALS reals) and what
  * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
-#define FLOWCAL_WORKSPACE_SCRATCH_REALS 567u
+#define FLOWCAL_WORKSPACE_SCRATCH_REALS 664u
 #define FLOWCAL_WORKSPACE_FIXED \
     (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) + FLOWCAL_EIGEN_WORKSPACE)
 #define FLOWCAL_WORKSPACE_SIZE(n) \

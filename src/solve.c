@@ -102,8 +102,19 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
     return n * per + FLOWCAL_WORKSPACE_FIXED;
 }
 
-/* The public size counts the stages' arrays exactly (only reals: no padding). */
-typedef char flowcal_scratch_size_check[(sizeof(flowcal_scratch) ==
+/* What flowcal_solve() keeps from one stage to the next, in the workspace (before the
+ * stages' arrays) rather than on its stack: the pairs, keys and calibration of the
+ * starts, the frame, the standard deviations, a normalisation matrix. */
+typedef struct solve_ws {
+    flowcal_cw cw, pix, cal, all, kc;
+    flowcal_key key, k2, kz;
+    flowcal_norm Tc;
+    flowcal_calibration calib;
+    flowcal_real sd[7], H[9];
+} solve_ws;
+
+/* The public size counts both exactly (only reals: no padding). */
+typedef char flowcal_scratch_size_check[(sizeof(solve_ws) + sizeof(flowcal_scratch) ==
                                          FLOWCAL_WORKSPACE_SCRATCH_REALS *
                                              sizeof(flowcal_real))
                                             ? 1
@@ -310,18 +321,14 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              flowcal_real *depth, flowcal_real *points)
 {
     flowcal_options opt;
+    solve_ws *w;
     flowcal_ctx cx = {NULL, 0, {0, 0, 1, 1}, FLOWCAL_W_SAMPSON, 1, NULL, NULL, NULL};
-    flowcal_cw cw, pix, cal;
-    flowcal_key key;
-    flowcal_norm Tc;
     flowcal_real ks2 = 0;
-    flowcal_calibration calib;
     flowcal_real *scratch, sigma = 0, c2_lm = 0; /* the refinement's Tukey cutoff */
     flowcal_status st;
     uint8_t *mask;
     uintptr_t base;
     size_t need, i, pad;
-    flowcal_real sd[7] = {0, 0, 0, 0, 0, 0, 0};
     int mask_set = 0, refined = 0, robust_ok, auto_model;
     uint32_t samples = 0, iterations = 0, refine_it = 0;
 
@@ -376,16 +383,21 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         return st;
     }
 
-    /* Carve the workspace, aligned for the real type: the stages' arrays
-     * (flowcal_scratch, FLOWCAL_WORKSPACE_SCRATCH_REALS reals), then n reals, with a
+    /* Carve the workspace, aligned for the real type: what this function keeps
+     * (solve_ws) and the stages' arrays (flowcal_scratch), FLOWCAL_WORKSPACE_SCRATCH_REALS
+     * reals together, then n reals, with a
      * rolling shutter n flow samples, then the n-byte mask, then the eigen-solver's
      * FLOWCAL_EIGEN_WORKSPACE bytes (none for Jacobi; it aligns them itself). The size
      * already holds the padding (256 >= alignment in FLOWCAL_WORKSPACE_FIXED). */
     base = (uintptr_t)work;
     pad = (size_t)((sizeof(flowcal_real) - base % sizeof(flowcal_real)) %
                    sizeof(flowcal_real));
-    cx.ws = (flowcal_scratch *)(void *)((unsigned char *)work + pad);
+    w = (solve_ws *)(void *)((unsigned char *)work + pad);
+    cx.ws = (flowcal_scratch *)(void *)(w + 1);
     scratch = (flowcal_real *)(void *)(cx.ws + 1);
+    for (i = 0; i < 7; i++) {
+        w->sd[i] = 0;
+    }
     mask = (uint8_t *)(void *)(scratch + n);
     if (opt.line_delay != 0) {
         /* A rolling shutter's velocities made a global shutter's (rolling_shutter.c),
@@ -418,7 +430,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             st = flowcal_lmeds(&cx, scratch, mask, &lm);
             samples = lm.samples;
             sigma = lm.sigma;
-            cw = lm.cw;
+            w->cw = lm.cw;
 
         } else {
             for (i = 0; i < n; i++) {
@@ -445,13 +457,13 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                         ? FLOWCAL_R(1)
                         : opt.noise_ratio * cx.T.tau * opt.noise_ratio * cx.T.tau;
     }
-    calib_frame(&cx.T, &opt, &Tc, &ks2);
+    calib_frame(&cx.T, &opt, &w->Tc, &ks2);
     robust_ok = (st == FLOWCAL_OK); /* what follows may fail and be rescued */
     if (st == FLOWCAL_OK) {
-        st = flowcal_fit(&cx, mask, fit_steps(&opt), &cw, &iterations);
+        st = flowcal_fit(&cx, mask, fit_steps(&opt), &w->cw, &iterations);
     }
     if (st == FLOWCAL_OK) {
-        st = seed_key(&cw, &opt, &cx.T, flow, n, mask, &key);
+        st = seed_key(&w->cw, &opt, &cx.T, flow, n, mask, &w->key);
     }
     if (robust_ok && opt.refine && opt.robust) {
         /* Two starts of the Tukey refinement, the lower cost wins: the robust fit's
@@ -460,23 +472,21 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
          * plain one calibrates; with gross outliers the plain start ends higher).
          * sigma from the first start's distances over the inliers. */
         flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, cost2 = 0, sigma_c = 0;
-        flowcal_key k2;
-        flowcal_cw all, kc;
         uint32_t it2 = 0;
         int have1 = (st == FLOWCAL_OK), have2;
         if (have1) {
-            flowcal_key_to_cw(&key, &kc);
-            sigma_c = flowcal_masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
+            flowcal_key_to_cw(&w->key, &w->kc);
+            sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
             c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
-            have1 = refine_start(flow, n, &Tc, &opt, opt.max_iterations, ks2, c2, &key, &cost,
+            have1 = refine_start(flow, n, &w->Tc, &opt, opt.max_iterations, ks2, c2, &w->key, &cost,
                                  &refine_it, cx.ws) ==
                     FLOWCAL_OK;
         }
-        have2 = flowcal_fit(&cx, NULL, FIT_STEPS, &all, &it2) == FLOWCAL_OK &&
-                seed_key(&all, &opt, &cx.T, flow, n, NULL, &k2) == FLOWCAL_OK;
+        have2 = flowcal_fit(&cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
+                seed_key(&w->all, &opt, &cx.T, flow, n, NULL, &w->k2) == FLOWCAL_OK;
         if (have2 && !(c2 > 0)) {
-            flowcal_key_to_cw(&k2, &kc);
-            sigma_c = flowcal_masked_sigma(flow, n, &Tc, &kc, ks2, mask, scratch);
+            flowcal_key_to_cw(&w->k2, &w->kc);
+            sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
             c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
         }
         if (have2) {
@@ -487,18 +497,18 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             uint32_t it3 = 0;
             uint32_t probe = (opt.max_iterations < PROBE_ITERATIONS) ? opt.max_iterations
                                                                       : PROBE_ITERATIONS;
-            have2 = refine_start(flow, n, &Tc, &opt, probe, ks2, c2, &k2, &cost2, &it2, cx.ws) ==
+            have2 = refine_start(flow, n, &w->Tc, &opt, probe, ks2, c2, &w->k2, &cost2, &it2, cx.ws) ==
                     FLOWCAL_OK && (!have1 || cost2 < cost);
             if (have2 && it2 == probe && opt.max_iterations > it2) {
                 probe = opt.max_iterations - it2;
-                have2 = refine_start(flow, n, &Tc, &opt, probe, ks2, c2, &k2, &cost2, &it3,
+                have2 = refine_start(flow, n, &w->Tc, &opt, probe, ks2, c2, &w->k2, &cost2, &it3,
                                      cx.ws) ==
                         FLOWCAL_OK && (!have1 || cost2 < cost);
                 it2 += it3;
             }
         }
         if (have2) {
-            key = k2;
+            w->key = w->k2;
             refine_it = it2;
         }
         if (have1 || have2) {
@@ -507,29 +517,28 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             st = FLOWCAL_ERR_TOO_FEW_INLIERS; /* neither refinement kept 8 samples */
         }
         if (st == FLOWCAL_OK) {
-            flowcal_key_to_cw(&key, &kc);
-            flowcal_classify(flow, n, &Tc, &kc, ks2,
+            flowcal_key_to_cw(&w->key, &w->kc);
+            flowcal_classify(flow, n, &w->Tc, &w->kc, ks2,
                              opt.inlier_k * opt.inlier_k * sigma_c * sigma_c, scratch, mask);
         }
         c2_lm = c2;
     }
     if (st == FLOWCAL_OK && opt.refine) {
         uint32_t it = 0;
-        flowcal_key kz;
-        st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it, cx.ws);
+        st = finish_key(flow, n, &w->Tc, &opt, ks2, mask, &w->key, w->sd, &it, cx.ws);
         refine_it += it;
         if (st == FLOWCAL_OK && auto_model &&
-            choose_fixed(flow, n, mask, &Tc, &opt, ks2, c2_lm, &key, sd, &kz, &refine_it,
+            choose_fixed(flow, n, mask, &w->Tc, &opt, ks2, c2_lm, &w->key, w->sd, &w->kz, &refine_it,
                          cx.ws)) {
             opt.model = FLOWCAL_MODEL_FIXED_FOCAL;
-            key = kz;
-            st = finish_key(flow, n, &Tc, &opt, ks2, mask, &key, sd, &it, cx.ws);
+            w->key = w->kz;
+            st = finish_key(flow, n, &w->Tc, &opt, ks2, mask, &w->key, w->sd, &it, cx.ws);
             refine_it += it;
         }
     }
     if (st == FLOWCAL_OK && opt.refine && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
-        (!(FLOWCAL_R(4) * sd[6] < key.f) || !(FLOWCAL_R(2) * sd[0] < key.f) ||
-         !(key.f < FLOWCAL_F_AFFINE))) {
+        (!(FLOWCAL_R(4) * w->sd[6] < w->key.f) || !(FLOWCAL_R(2) * w->sd[0] < w->key.f) ||
+         !(w->key.f < FLOWCAL_F_AFFINE))) {
         /* The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
          * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
          * interval to trust is q +- 2 sd_q for q = 1/f^2, sd_q = 2 sd / f^3; when it
@@ -548,24 +557,23 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     }
     if (st == FLOWCAL_OK && opt.refine) {
         /* the pair the refined parameters define, back in pixels */
-        flowcal_real Hp[9];
-        flowcal_key_to_cw(&key, &cal);
-        flowcal_normalize_matrix(&Tc, Hp);
-        flowcal_cw_transform(&cal, Hp, cx.T.tau, &pix);
+        flowcal_key_to_cw(&w->key, &w->cal);
+        flowcal_normalize_matrix(&w->Tc, w->H);
+        flowcal_cw_transform(&w->cal, w->H, cx.T.tau, &w->pix);
         refined = 1;
     }
     if (st == FLOWCAL_OK) {
         /* f'' = s f, fdot'' = s tau fdot, omega'' = tau omega (time unit tau). */
-        key.f /= cx.T.s;
-        key.fdot /= cx.T.s * cx.T.tau;
-        key.omega[0] /= cx.T.tau;
-        key.omega[1] /= cx.T.tau;
-        key.omega[2] /= cx.T.tau;
+        w->key.f /= cx.T.s;
+        w->key.fdot /= cx.T.s * cx.T.tau;
+        w->key.omega[0] /= cx.T.tau;
+        w->key.omega[1] /= cx.T.tau;
+        w->key.omega[2] /= cx.T.tau;
         if (opt.model == FLOWCAL_MODEL_KNOWN_FOCAL) {
-            key.f = opt.focal; /* exactly as given, not through s and back */
+            w->key.f = opt.focal; /* exactly as given, not through s and back */
         }
-        flowcal_key_to_calibration(&key, &calib);
-        st = flowcal_reconstruct(flow, n, opt.cx, opt.cy, mask, &calib, depth, points);
+        flowcal_key_to_calibration(&w->key, &w->calib);
+        st = flowcal_reconstruct(flow, n, opt.cx, opt.cy, mask, &w->calib, depth, points);
     }
     result->samples = samples;
     result->iterations = iterations;
@@ -582,22 +590,21 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     }
     /* pi(C, W) in pixel coordinates: m' = H m and mdot' = tau H mdot. */
     if (!refined) {
-        flowcal_real H[9];
-        flowcal_normalize_matrix(&cx.T, H);
-        flowcal_cw_transform(&cw, H, cx.T.tau, &pix);
+        flowcal_normalize_matrix(&cx.T, w->H);
+        flowcal_cw_transform(&w->cw, w->H, cx.T.tau, &w->pix);
     }
-    (void)flowcal_cw_normalize(&pix);
-    flowcal_cw_to_mat(&pix, result->C, result->W);
-    result->calib = calib;
+    (void)flowcal_cw_normalize(&w->pix);
+    flowcal_cw_to_mat(&w->pix, result->C, result->W);
+    result->calib = w->calib;
     if (refined) {
         /* back from the calibration frame as the estimates themselves */
         int j;
-        result->f_sigma = scale_sd(sd[0], cx.T.s);
-        result->fdot_sigma = scale_sd(sd[1], cx.T.s * cx.T.tau);
+        result->f_sigma = scale_sd(w->sd[0], cx.T.s);
+        result->fdot_sigma = scale_sd(w->sd[1], cx.T.s * cx.T.tau);
         for (j = 0; j < 3; j++) {
-            result->omega_sigma[j] = scale_sd(sd[2 + j], cx.T.tau);
+            result->omega_sigma[j] = scale_sd(w->sd[2 + j], cx.T.tau);
         }
-        result->v_dir_sigma = sd[5];
+        result->v_dir_sigma = w->sd[5];
     }
     if (inliers != NULL) {
         for (i = 0; i < n; i++) {
