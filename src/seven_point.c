@@ -87,7 +87,8 @@ static int null_space(const flowcal_real rows[63], flowcal_real n1[9],
 
 int flowcal_seven_point(const flowcal_real rows[63], flowcal_cw out[3])
 {
-    flowcal_seven_ws ws;
+    /* every entry is written before it is read; zeroed for cppcheck, which cannot see it */
+    flowcal_seven_ws ws = {{{0}}, {{0}}, {0}, {0}, {0}, {0}, {0}};
     return flowcal_seven_point_ws(rows, out, &ws);
 }
 
