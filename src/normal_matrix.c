@@ -57,40 +57,42 @@ flowcal_real flowcal_weight(const flowcal_cw *cw, flowcal_weighting wt,
     return w;
 }
 
-/* a (the upper triangle of U^T R U, packed row by row) += w u u^T, written out: as a
- * loop over k >= j the compiler kept a load, a store and the loop's own count around
- * each of the 45 products (measured at x86 gcc -O2: 388 of a sample's ~520
- * instructions). */
-static void accumulate(flowcal_real a[45], const flowcal_real u[9], flowcal_real w)
+/* M's upper triangle += w u u^T, written out: as a loop over k >= j the compiler kept a
+ * load, a store and the loop's count around each of the 45 products (x86 gcc -O2: 388
+ * of a sample's ~520 instructions); u in locals, so that the stores into M cannot alias
+ * it. */
+static void accumulate(flowcal_real M[81], const flowcal_real u[9], flowcal_real w)
 {
+    const flowcal_real u0 = u[0], u1 = u[1], u2 = u[2], u3 = u[3], u4 = u[4],
+                       u5 = u[5], u6 = u[6], u7 = u[7], u8 = u[8];
     flowcal_real wu;
-    wu = w * u[0];
-    a[0] += wu * u[0]; a[1] += wu * u[1]; a[2] += wu * u[2];
-    a[3] += wu * u[3]; a[4] += wu * u[4]; a[5] += wu * u[5];
-    a[6] += wu * u[6]; a[7] += wu * u[7]; a[8] += wu * u[8];
-    wu = w * u[1];
-    a[9] += wu * u[1]; a[10] += wu * u[2]; a[11] += wu * u[3];
-    a[12] += wu * u[4]; a[13] += wu * u[5]; a[14] += wu * u[6];
-    a[15] += wu * u[7]; a[16] += wu * u[8];
-    wu = w * u[2];
-    a[17] += wu * u[2]; a[18] += wu * u[3]; a[19] += wu * u[4];
-    a[20] += wu * u[5]; a[21] += wu * u[6]; a[22] += wu * u[7];
-    a[23] += wu * u[8];
-    wu = w * u[3];
-    a[24] += wu * u[3]; a[25] += wu * u[4]; a[26] += wu * u[5];
-    a[27] += wu * u[6]; a[28] += wu * u[7]; a[29] += wu * u[8];
-    wu = w * u[4];
-    a[30] += wu * u[4]; a[31] += wu * u[5]; a[32] += wu * u[6];
-    a[33] += wu * u[7]; a[34] += wu * u[8];
-    wu = w * u[5];
-    a[35] += wu * u[5]; a[36] += wu * u[6]; a[37] += wu * u[7];
-    a[38] += wu * u[8];
-    wu = w * u[6];
-    a[39] += wu * u[6]; a[40] += wu * u[7]; a[41] += wu * u[8];
-    wu = w * u[7];
-    a[42] += wu * u[7]; a[43] += wu * u[8];
-    wu = w * u[8];
-    a[44] += wu * u[8];
+    wu = w * u0;
+    M[0] += wu * u0; M[1] += wu * u1; M[2] += wu * u2;
+    M[3] += wu * u3; M[4] += wu * u4; M[5] += wu * u5;
+    M[6] += wu * u6; M[7] += wu * u7; M[8] += wu * u8;
+    wu = w * u1;
+    M[10] += wu * u1; M[11] += wu * u2; M[12] += wu * u3;
+    M[13] += wu * u4; M[14] += wu * u5; M[15] += wu * u6;
+    M[16] += wu * u7; M[17] += wu * u8;
+    wu = w * u2;
+    M[20] += wu * u2; M[21] += wu * u3; M[22] += wu * u4;
+    M[23] += wu * u5; M[24] += wu * u6; M[25] += wu * u7;
+    M[26] += wu * u8;
+    wu = w * u3;
+    M[30] += wu * u3; M[31] += wu * u4; M[32] += wu * u5;
+    M[33] += wu * u6; M[34] += wu * u7; M[35] += wu * u8;
+    wu = w * u4;
+    M[40] += wu * u4; M[41] += wu * u5; M[42] += wu * u6;
+    M[43] += wu * u7; M[44] += wu * u8;
+    wu = w * u5;
+    M[50] += wu * u5; M[51] += wu * u6; M[52] += wu * u7;
+    M[53] += wu * u8;
+    wu = w * u6;
+    M[60] += wu * u6; M[61] += wu * u7; M[62] += wu * u8;
+    wu = w * u7;
+    M[70] += wu * u7; M[71] += wu * u8;
+    wu = w * u8;
+    M[80] += wu * u8;
 }
 
 size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *use,
@@ -98,11 +100,10 @@ size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *
                              flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
                              flowcal_real M[81])
 {
-    flowcal_real acc[45]; /* the upper triangle, as accumulate() packs it */
     size_t i, used = 0;
-    int j, k, q;
-    for (q = 0; q < 45; q++) {
-        acc[q] = 0;
+    int j, k;
+    for (j = 0; j < 81; j++) {
+        M[j] = 0;
     }
     for (i = 0; i < n; i++) {
         flowcal_real m[2], md[2], u[9], wgt;
@@ -115,13 +116,12 @@ size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *
             continue;
         }
         flowcal_design_row(m, md, u);
-        accumulate(acc, u, wgt);
+        accumulate(M, u, wgt);
         used++;
     }
-    for (j = 0, q = 0; j < 9; j++) {
-        for (k = j; k < 9; k++, q++) {
-            M[j * 9 + k] = acc[q];
-            M[k * 9 + j] = acc[q];
+    for (j = 0; j < 9; j++) {
+        for (k = 0; k < j; k++) {
+            M[j * 9 + k] = M[k * 9 + j];
         }
     }
     return used;

@@ -196,6 +196,7 @@ typedef struct problem {
     flowcal_real c2;
     flowcal_model model;
     int newton; /* H with Tukey's rho'' rather than the IRLS weight (see evaluate()) */
+    flowcal_real *D; /* evaluate()'s 9 x NP derivative of the pair, in the workspace */
 } problem;
 
 /* D (9 x NP, row-major): the pair's derivative along each parameter at k, 0 when held. */
@@ -244,38 +245,42 @@ static void sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
      * x86 gcc -O2) */
     for (a = 0; a < NP; a++) {
         const flowcal_real *c = D + a;
-        J[a] = Jp[0] * c[0] + Jp[1] * c[NP] + Jp[2] * c[2 * NP] + Jp[3] * c[3 * NP] +
-               Jp[4] * c[4 * NP] + Jp[5] * c[5 * NP] + Jp[6] * c[6 * NP] +
-               Jp[7] * c[7 * NP] + Jp[8] * c[8 * NP];
+        const size_t r = NP; /* D's row stride */
+        J[a] = Jp[0] * c[0] + Jp[1] * c[r] + Jp[2] * c[2 * r] + Jp[3] * c[3 * r] +
+               Jp[4] * c[4 * r] + Jp[5] * c[5 * r] + Jp[6] * c[6 * r] + Jp[7] * c[7 * r] +
+               Jp[8] * c[8 * r];
     }
 }
 
-/* h (the upper triangle of H, packed row by row) += w J J^T, written out: as a loop
- * over b >= a the compiler kept a load, a store and the count around each of the 28
- * products (x86 gcc -O2: 196 instructions a sample). NP is 7 here. */
+/* H's upper triangle += w J J^T, written out: as a loop over b >= a the compiler kept a
+ * load, a store and the count around each of the 28 products (x86 gcc -O2: 196
+ * instructions a sample); J in locals, so that the stores into H cannot alias it.
+ * NP is 7 here. */
 typedef char flowcal_np_is_7[(NP == 7) ? 1 : -1];
-static void accumulate(flowcal_real h[28], const flowcal_real J[NP], flowcal_real w)
+static void accumulate(flowcal_real H[NP * NP], const flowcal_real J[NP], flowcal_real w)
 {
+    const flowcal_real j0 = J[0], j1 = J[1], j2 = J[2], j3 = J[3], j4 = J[4], j5 = J[5],
+                       j6 = J[6];
     flowcal_real wa;
-    wa = w * J[0];
-    h[0] += wa * J[0]; h[1] += wa * J[1]; h[2] += wa * J[2];
-    h[3] += wa * J[3]; h[4] += wa * J[4]; h[5] += wa * J[5];
-    h[6] += wa * J[6];
-    wa = w * J[1];
-    h[7] += wa * J[1]; h[8] += wa * J[2]; h[9] += wa * J[3];
-    h[10] += wa * J[4]; h[11] += wa * J[5]; h[12] += wa * J[6];
-    wa = w * J[2];
-    h[13] += wa * J[2]; h[14] += wa * J[3]; h[15] += wa * J[4];
-    h[16] += wa * J[5]; h[17] += wa * J[6];
-    wa = w * J[3];
-    h[18] += wa * J[3]; h[19] += wa * J[4]; h[20] += wa * J[5];
-    h[21] += wa * J[6];
-    wa = w * J[4];
-    h[22] += wa * J[4]; h[23] += wa * J[5]; h[24] += wa * J[6];
-    wa = w * J[5];
-    h[25] += wa * J[5]; h[26] += wa * J[6];
-    wa = w * J[6];
-    h[27] += wa * J[6];
+    wa = w * j0;
+    H[0] += wa * j0; H[1] += wa * j1; H[2] += wa * j2;
+    H[3] += wa * j3; H[4] += wa * j4; H[5] += wa * j5;
+    H[6] += wa * j6;
+    wa = w * j1;
+    H[8] += wa * j1; H[9] += wa * j2; H[10] += wa * j3;
+    H[11] += wa * j4; H[12] += wa * j5; H[13] += wa * j6;
+    wa = w * j2;
+    H[16] += wa * j2; H[17] += wa * j3; H[18] += wa * j4;
+    H[19] += wa * j5; H[20] += wa * j6;
+    wa = w * j3;
+    H[24] += wa * j3; H[25] += wa * j4; H[26] += wa * j5;
+    H[27] += wa * j6;
+    wa = w * j4;
+    H[32] += wa * j4; H[33] += wa * j5; H[34] += wa * j6;
+    wa = w * j5;
+    H[40] += wa * j5; H[41] += wa * j6;
+    wa = w * j6;
+    H[48] += wa * j6;
 }
 
 /*
@@ -294,20 +299,20 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
                              flowcal_real Hd[NP], flowcal_real g[NP], size_t *used)
 {
     flowcal_cw cw;
-    flowcal_real D[9 * NP], cost = 0, h[28], gs[NP], hd[NP];
+    flowcal_real *D = p->D, cost = 0;
     const flowcal_real kap = p->kappa;
     size_t i, cnt = 0;
-    int a, b, q;
+    int a;
     flowcal_key_to_cw(k, &cw);
     if (H != NULL) {
         param_derivative(k, p->model, D);
-    }
-    for (q = 0; q < 28; q++) {
-        h[q] = 0;
-    }
-    for (a = 0; a < NP; a++) {
-        gs[a] = 0;
-        hd[a] = 0;
+        for (a = 0; a < NP * NP; a++) {
+            H[a] = 0;
+        }
+        for (a = 0; a < NP; a++) {
+            g[a] = 0;
+            Hd[a] = 0;
+        }
     }
     for (i = 0; i < p->n; i++) {
         flowcal_real m[2], md[2], r, gr[4], gg, d, wgt, rho;
@@ -341,19 +346,17 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
                 wh = (FLOWCAL_R(1) - u) * (FLOWCAL_R(1) - FLOWCAL_R(5) * u);
             }
             for (a = 0; a < NP; a++) {
-                gs[a] += wgt * J[a] * d;
-                hd[a] += wgt * J[a] * J[a];
+                g[a] += wgt * J[a] * d;
+                Hd[a] += wgt * J[a] * J[a];
             }
-            accumulate(h, J, wh);
+            accumulate(H, J, wh);
         }
     }
     if (H != NULL) {
-        for (a = 0, q = 0; a < NP; a++) {
-            g[a] = gs[a];
-            Hd[a] = hd[a];
-            for (b = a; b < NP; b++, q++) {
-                H[a * NP + b] = h[q];
-                H[b * NP + a] = h[q];
+        int b;
+        for (a = 0; a < NP; a++) {
+            for (b = 0; b < a; b++) {
+                H[a * NP + b] = H[b * NP + a];
             }
         }
     }
@@ -511,10 +514,11 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                               const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
                               flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
                               flowcal_key *key, flowcal_real sd[7], flowcal_real *cost_out,
-                              uint32_t *iterations)
+                              uint32_t *iterations, flowcal_refine_ws *ws)
 {
     problem p;
-    flowcal_real H[NP * NP], Hd[NP], g[NP], L[NP * NP], cost, lambda = FLOWCAL_R(1e-4);
+    flowcal_real *H = ws->H, *Hd = ws->Hd, *g = ws->g, *L = ws->L, cost;
+    flowcal_real lambda = FLOWCAL_R(1e-4);
     size_t used = 0;
     uint32_t it;
     int j, free_count = 0;
@@ -526,6 +530,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
     p.c2 = c2;
     p.model = model;
     p.newton = 0;
+    p.D = ws->D;
     for (j = 0; j < NP; j++) {
         free_count += is_free(model, j);
     }
@@ -594,7 +599,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
         flowcal_real s2 = (used > (size_t)free_count)
                               ? FLOWCAL_R(2) * cost / (flowcal_real)(used - (size_t)free_count)
                               : FLOWCAL_R(0);
-        flowcal_real cov[NP * NP], G[NP][NP];
+        flowcal_real *cov = ws->cov, (*G)[NP] = ws->G;
         /* Without a positive pivot, a ridge at rounding level: a near-exact fit in
          * single precision (nine clean samples) rounds H's weakest direction away,
          * and the ridge bounds its variance by s^2 / (64 eps H_ii), still tiny when
@@ -620,7 +625,8 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
              * differences), and the block jackknife sees them (uncertainty.c): its
              * covariance of the coordinates replaces cov when the samples fill enough
              * cells; a cell that alone fixes a direction leaves theta undetermined. */
-            if (flowcal_block_jackknife(flow, n, use, Tc, p.kappa, model, key, H, g, cov) < 0) {
+            if (flowcal_block_jackknife(flow, n, use, Tc, p.kappa, model, key, H, g, cov,
+                                        &ws->jk) < 0) {
                 ok = 0;
             }
         }
