@@ -66,11 +66,12 @@ run_cfg() { # name toolchain real board extra-lib-flags
     echo
     echo "## $1: FLOWCAL_REAL=$3 on $4, library RelWithDebInfo (-O2 -g)${5:+ then $5 (the last -O wins)}"
     echo
+    shown=${dir#"$repo"/} # the page names no path of this machine
     echo '```sh'
-    echo "cmake -S ports/cortex-m -B $dir --toolchain \$PWD/ports/cortex-m/$2 \\"
+    echo "cmake -S ports/cortex-m -B $shown --toolchain \$PWD/ports/cortex-m/$2 \\"
     echo "      -DFLOWCAL_REAL=$3 -DFLOWCAL_BOARD=$4${5:+ -DFLOWCAL_PORT_EXTRA_C_FLAGS=\"$5\"}"
-    echo "cmake --build $dir --target icount_solve"
-    echo "FLOWCAL_QEMU_ICOUNT=6 ports/cortex-m/run-qemu.sh $4 $dir/icount_solve.elf"
+    echo "cmake --build $shown --target icount_solve"
+    echo "FLOWCAL_QEMU_ICOUNT=6 ports/cortex-m/run-qemu.sh $4 $shown/icount_solve.elf"
     echo '```'
     echo
     FLOWCAL_QEMU_ICOUNT=6 "$here/run-qemu.sh" "$4" "$dir/icount_solve.elf" >"$dir/icount.out" 2>&1
