@@ -61,10 +61,29 @@ static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
     }
 }
 
+/* The pair from the smallest eigenvector in ws (the last step's), polished by refine()
+ * against the weights that step used when polish is set, with eq. (13) enforced. */
+static flowcal_status finish(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                             const flowcal_norm *T, const flowcal_cw *weights,
+                             flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
+                             int polish, const flowcal_fit_ws *ws, flowcal_cw *out)
+{
+    flowcal_real e[9];
+    int j;
+    for (j = 0; j < 9; j++) {
+        e[j] = ws->u.eig.evec[j];
+    }
+    if (polish) {
+        refine(flow, n, use, T, weights, wt, kappa2, c2, ws->u.eig.eval, ws->u.eig.evec, e);
+    }
+    flowcal_cw_from_vec(e, out);
+    return flowcal_enforce(out);
+}
+
 static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *use,
                            const flowcal_norm *T, const flowcal_cw *weights,
                            flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
-                           flowcal_real tol, flowcal_cw *out, void *eig_work,
+                           flowcal_real tol, int polish, flowcal_cw *out, void *eig_work,
                            flowcal_fit_ws *ws)
 {
     flowcal_real *M = ws->M, *eval = ws->u.eig.eval, *evec = ws->u.eig.evec;
@@ -84,16 +103,7 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
     if (!(eval[1] > tol * tol * eval[8])) {
         return FLOWCAL_ERR_DEGENERATE_DATA;
     }
-    {
-        flowcal_real e[9];
-        int j;
-        for (j = 0; j < 9; j++) {
-            e[j] = evec[j];
-        }
-        refine(flow, n, use, T, weights, wt, kappa2, c2, eval, evec, e);
-        flowcal_cw_from_vec(e, out);
-    }
-    return flowcal_enforce(out);
+    return finish(flow, n, use, T, weights, wt, kappa2, c2, polish, ws, out);
 }
 
 /*
@@ -184,7 +194,7 @@ flowcal_status flowcal_fit_step(const flowcal_ctx *cx, const uint8_t *use,
                                 const flowcal_cw *weights, flowcal_cw *cw)
 {
     return step(cx->flow, cx->n, use, &cx->T, weights, cx->wt, cx->kappa2, 0,
-                cx->opt->degeneracy_tol, cw, cx->eig_work, &cx->ws->est.fit);
+                cx->opt->degeneracy_tol, 1, cw, cx->eig_work, &cx->ws->est.fit);
 }
 
 flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t max_steps,
@@ -202,16 +212,27 @@ flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t m
     flowcal_status st;
     uint32_t it = 0;
 
-    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, cw, eig_work, ws);
-    if (st == FLOWCAL_OK && opt->estimator != FLOWCAL_EST_J1) {
+    /* The eigenvector's polish (refine(), a pass over the data) matters for the
+     * estimate that is kept, not for the steps between: each reweights from the last,
+     * so the steps go unpolished and the last one is polished after the loop (at
+     * n = 2000, 2 polishing passes of 8 where every step had one). */
+    const int irls = opt->estimator != FLOWCAL_EST_J1;
+    flowcal_cw prev; /* the weights of the last step: J1's (none) until IRLS runs */
+    const flowcal_cw *pw = NULL;
+    flowcal_weighting pwt = FLOWCAL_W_NONE;
+    st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, !irls, cw, eig_work, ws);
+    if (st == FLOWCAL_OK && irls) {
         for (it = 1; it <= max_steps; it++) {
             flowcal_real e0[9], e1[9], dot = 0;
             flowcal_cw next;
             int i;
-            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, &next, eig_work, ws);
+            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, 0, &next, eig_work, ws);
             if (st != FLOWCAL_OK) {
                 break;
             }
+            prev = *cw;
+            pw = &prev;
+            pwt = wt;
             flowcal_cw_to_vec(cw, e0);
             flowcal_cw_to_vec(&next, e1);
             for (i = 0; i < 9; i++) {
@@ -225,6 +246,10 @@ flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t m
         }
         if (it > max_steps) {
             it = max_steps;
+        }
+        if (st == FLOWCAL_OK) {
+            /* the last step's eigenvector, with the weights it was computed with */
+            st = finish(flow, n, use, T, pw, pwt, kappa2, 0, 1, ws, cw);
         }
     }
     if (iterations != NULL) {
