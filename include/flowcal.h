@@ -258,7 +258,7 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  * FLOWCAL_WORKSPACE_SCRATCH_REALS reals) and what
  * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
-#define FLOWCAL_WORKSPACE_SCRATCH_REALS 664u
+#define FLOWCAL_WORKSPACE_SCRATCH_REALS 727u
 #define FLOWCAL_WORKSPACE_FIXED \
     (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) + FLOWCAL_EIGEN_WORKSPACE)
 #define FLOWCAL_WORKSPACE_SIZE(n) \

@@ -274,6 +274,7 @@ typedef struct flowcal_jk_ws {
 /* flowcal_refine() (refine.c), with the jackknife it calls. */
 typedef struct flowcal_refine_ws {
     flowcal_real H[7 * 7], Hd[7], g[7]; /* normal equations and H's diagonal */
+    flowcal_real Hn[7 * 7], Hdn[7], gn[7]; /* the same at the trial point */
     flowcal_real L[7 * 7];              /* Cholesky factor of the damped H */
     flowcal_real D[9 * 7];              /* evaluate()'s derivative of the pair */
     flowcal_real cov[7 * 7], G[7][7];   /* covariance and the reported quantities' gradients */

@@ -517,7 +517,11 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                               uint32_t *iterations, flowcal_refine_ws *ws)
 {
     problem p;
+    /* H, Hd, g at the key and Hn, Hdn, gn at the trial point: a trial is evaluated with
+     * its normal equations, which an accepted step (most of them) then keeps, instead
+     * of a pass for the cost and another for the equations (the pointers swap) */
     flowcal_real *H = ws->H, *Hd = ws->Hd, *g = ws->g, *L = ws->L, cost;
+    flowcal_real *Hn = ws->Hn, *Hdn = ws->Hdn, *gn = ws->gn;
     flowcal_real lambda = FLOWCAL_R(1e-4);
     size_t used = 0;
     uint32_t it;
@@ -552,7 +556,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                 }
                 chol_solve(L, x);
                 if (apply(key, x, model, &next)) {
-                    c1 = evaluate(&p, &next, NULL, NULL, NULL, &u1);
+                    c1 = evaluate(&p, &next, Hn, Hdn, gn, &u1);
                     accepted = (c1 <= cost) && (u1 >= FLOWCAL_MIN_POINTS);
                 }
             }
@@ -572,13 +576,21 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
              * so a drop below 1e-4 cost / used is k < 0.01. (tol, relative to the
              * cost, stops it earlier if larger.) */
             flowcal_real drop = cost - c1, un = (flowcal_real)(used > 0 ? used : 1u);
-            if (drop * un < FLOWCAL_R(1e-2) * cost) {
+            flowcal_real *t;
+            const int near = drop * un < FLOWCAL_R(1e-2) * cost;
+            t = H, H = Hn, Hn = t;
+            t = Hd, Hd = Hdn, Hdn = t;
+            t = g, g = gn, gn = t;
+            cost = c1;
+            used = u1;
+            if (!p.newton && near) {
                 /* within a tenth of a sd: Newton's steps from here (switching at 1 sd
                  * or from the start found other minima on TUM: --fixed-focal 10.9% ->
-                 * 12.1%, and the RS-corrected flows 3.0% -> 4.4%) */
+                 * 12.1%, and the RS-corrected flows 3.0% -> 4.4%); the trial's
+                 * equations had the IRLS weight, so they are formed again with rho'' */
                 p.newton = 1;
+                cost = evaluate(&p, key, H, Hd, g, &used);
             }
-            cost = evaluate(&p, key, H, Hd, g, &used);
             if (!(drop > tol * cost) ||
                 !(drop * un > FLOWCAL_R(1e-4) * cost)) {
                 it++;
