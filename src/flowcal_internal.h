@@ -456,7 +456,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
 void flowcal_refine_derivative(const flowcal_key *k, flowcal_model model,
                                flowcal_real D[9 * 7]);
 void flowcal_refine_sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
-                                    const flowcal_real gr[4], flowcal_real gg,
+                                    const flowcal_real gr[4], flowcal_real sq,
                                     flowcal_real d, flowcal_real kap,
                                     const flowcal_real D[9 * 7], flowcal_real J[7]);
 int flowcal_refine_is_free(flowcal_model model, int j);

@@ -222,12 +222,12 @@ static void param_derivative(const flowcal_key *k, flowcal_model model, flowcal_
 
 /* The derivative J over theta of one sample's distance d = r / |grad r|: over the
  * pair's nine numbers p = (c0..c5, w0..w2) it is Jp = (a - (d / |grad|) G^T grad) / |grad|
- * (a = dr/dp, G = dgrad/dp), then J = D^T Jp. gr, gg: the gradient and its square. */
+ * (a = dr/dp, G = dgrad/dp), then J = D^T Jp. gr, sq: the gradient and its norm. */
 static void sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
-                            const flowcal_real gr[4], flowcal_real gg, flowcal_real d,
+                            const flowcal_real gr[4], flowcal_real sq, flowcal_real d,
                             flowcal_real kap, const flowcal_real D[9 * NP], flowcal_real J[NP])
 {
-    flowcal_real Jp[9], inv = FLOWCAL_R(1) / FLOWCAL_SQRT(gg), t = d * inv;
+    flowcal_real Jp[9], inv = FLOWCAL_R(1) / sq, t = d * inv;
     flowcal_real g0 = t * gr[0], g1 = t * gr[1], g2 = t * kap * gr[2], g3 = t * kap * gr[3];
     int a;
     Jp[0] = (m[0] * m[0] - FLOWCAL_R(2) * m[0] * g0) * inv;
@@ -315,7 +315,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
         }
     }
     for (i = 0; i < p->n; i++) {
-        flowcal_real m[2], md[2], r, gr[4], gg, d, wgt, rho;
+        flowcal_real m[2], md[2], r, gr[4], gg, sq, d, wgt, rho;
         if (p->use != NULL && (p->use[i] & 1u) == 0) {
             continue;
         }
@@ -325,7 +325,8 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
         if (!(gg > 0)) {
             continue; /* no distance defined here */
         }
-        d = r / FLOWCAL_SQRT(gg);
+        sq = FLOWCAL_SQRT(gg);
+        d = r / sq;
         rho = loss(d * d, p->c2, &wgt);
         cost += rho;
         if (!(wgt > 0)) {
@@ -334,7 +335,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
         cnt++;
         if (H != NULL) {
             flowcal_real J[NP], wh = wgt;
-            sample_jacobian(m, md, gr, gg, d, kap, D, J);
+            sample_jacobian(m, md, gr, sq, d, kap, D, J);
             if (p->newton && p->c2 > 0) {
                 /* Tukey's rho'' = (1 - u)(1 - 5u), u = d^2 / c^2, not the IRLS weight
                  * (1 - u)^2, which is too large for samples near the cutoff and makes
@@ -788,11 +789,11 @@ void flowcal_refine_derivative(const flowcal_key *k, flowcal_model model,
 }
 
 void flowcal_refine_sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
-                                    const flowcal_real gr[4], flowcal_real gg,
+                                    const flowcal_real gr[4], flowcal_real sq,
                                     flowcal_real d, flowcal_real kap,
                                     const flowcal_real D[9 * NP], flowcal_real J[NP])
 {
-    sample_jacobian(m, md, gr, gg, d, kap, D, J);
+    sample_jacobian(m, md, gr, sq, d, kap, D, J);
 }
 
 int flowcal_refine_is_free(flowcal_model model, int j)

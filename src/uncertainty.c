@@ -115,7 +115,8 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             if (!(gg > 0)) {
                 continue; /* not in H either */
             }
-            d = r / FLOWCAL_SQRT(gg);
+            gg = FLOWCAL_SQRT(gg); /* |grad r| */
+            d = r / gg;
             flowcal_refine_sample_jacobian(m, md, gr, gg, d, p->kappa, p->D, J);
             members++;
             for (a = 0; a < NP; a++) {
