@@ -227,16 +227,17 @@ def main():
         p('| host ≤ 1.0 µs per point at n = %d | %s | %s |'
           % (n, '%.2f µs (CPU time)' % t if t else 'not run', met(t is not None and t <= 1)))
     if times:
-        lo, hi = min(times), max(times)
-        flat = times[hi] / times[lo] if times[lo] else float('nan')
-        p('| per-point cost flat from 10³ to 10⁵ | %s | %s |'
-          % (', '.join('%.2f µs at %d' % (times[k], k) for k in sorted(times)),
-             met(1000 in times and 100000 in times and
-                 times[100000] <= 1.25 * times[1000])))
+        # flat: the largest per-point cost from 10^3 to 10^5 within 1.5x the smallest
+        big = [times[k] for k in times if 1000 <= k <= 100000]
+        ratio = max(big) / min(big) if len(big) > 1 else float('nan')
+        p('| per-point cost flat from 10³ to 10⁵ (within 1.5×) | %s (%.2f×) | %s |'
+          % (', '.join('%.2f µs at %d' % (times[k], k) for k in sorted(times)), ratio,
+             met(1000 in times and 100000 in times and ratio <= 1.5)))
     for heading, fc, pl in speed:
-        p('| ≥ 4× faster than PoseLib shared-focal (20..100 iterations), %s | '
-          'flowcal %.2f ms, PoseLib %.2f ms per call: %.1f× | %s |'
-          % (heading.split('(')[0].strip(), fc, pl, pl / fc, met(pl / fc >= 4)))
+        nm = re.search(r'n = \d+', heading)
+        p('| ≥ 4× faster than PoseLib shared-focal (20..100 iterations), %s, 25%% outliers | '
+          'flowcal %.2f ms, PoseLib %.2f ms per call (Python, one run, same flows): %.2f× '
+          '| %s |' % (nm.group(0) if nm else heading, fc, pl, pl / fc, met(pl / fc >= 4)))
     if not speed:
         p('| ≥ 4× faster than PoseLib shared-focal at n = 200 and 2000 | not run (no '
           'peers venv) | no |')

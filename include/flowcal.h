@@ -254,9 +254,9 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  * or, with a rolling shutter (opt.line_delay != 0), FLOWCAL_WORKSPACE_SIZE_RS(200),
  * which is enough for every option. The fixed part is 256 bytes (room to align),
  * the pipeline's fixed-size arrays and structs (normal equations, factors, eigen
- * arrays, the starts' estimates: they are kept here rather than on the stack,
- * FLOWCAL_WORKSPACE_SCRATCH_REALS reals) and what
- * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
+ * arrays, the starts' estimates: FLOWCAL_WORKSPACE_SCRATCH_REALS reals, 2.9 KB in
+ * float, kept here rather than on the stack, which stays near 1.2 KB) and what the
+ * eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
 #define FLOWCAL_WORKSPACE_SCRATCH_REALS 727u
 #define FLOWCAL_WORKSPACE_FIXED \
