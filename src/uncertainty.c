@@ -102,7 +102,7 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             gb[j] = 0;
         }
         for (i = 0; i < p->n; i++) {
-            flowcal_real m[2], md[2], r, gr[4], gg, d, J[NP];
+            flowcal_real m[2], md[2], r, gr[4], gg, sq, d, J[NP];
             if (p->use != NULL && (p->use[i] & 1u) == 0) {
                 continue;
             }
@@ -115,9 +115,9 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             if (!(gg > 0)) {
                 continue; /* not in H either */
             }
-            gg = FLOWCAL_SQRT(gg); /* |grad r| */
-            d = r / gg;
-            flowcal_refine_sample_jacobian(m, md, gr, gg, d, p->kappa, p->D, J);
+            sq = FLOWCAL_SQRT(gg);
+            d = r / sq;
+            flowcal_refine_sample_jacobian(m, md, gr, sq, d, p->kappa, p->D, J);
             members++;
             for (a = 0; a < NP; a++) {
                 gb[a] += J[a] * d;

@@ -28,34 +28,6 @@
 static flowcal_flow g_flow[N], g_gs[N], g_copy[N];
 static unsigned char g_work[FLOWCAL_WORKSPACE_SIZE_RS(N) + 64];
 
-/* X at time t for Xdot = -omega x X - v (RK4, 32 steps: |omega t| < 0.01 here, so the
- * error is far below rounding). */
-static void transport(const scene *s, const double X0[3], double t, double X[3])
-{
-    const double *w = s->omega, *v = s->v;
-    double h = t / 32.0;
-    int k, i;
-    for (i = 0; i < 3; i++) {
-        X[i] = X0[i];
-    }
-    for (k = 0; k < 32; k++) {
-        double K[4][3], Y[3];
-        int j;
-        for (j = 0; j < 4; j++) {
-            double a = (j == 0) ? 0.0 : (j == 3 ? h : 0.5 * h);
-            for (i = 0; i < 3; i++) {
-                Y[i] = X[i] + (j == 0 ? 0.0 : a * K[j - 1][i]);
-            }
-            K[j][0] = -(w[1] * Y[2] - w[2] * Y[1]) - v[0];
-            K[j][1] = -(w[2] * Y[0] - w[0] * Y[2]) - v[1];
-            K[j][2] = -(w[0] * Y[1] - w[1] * Y[0]) - v[2];
-        }
-        for (i = 0; i < 3; i++) {
-            X[i] += h / 6.0 * (K[0][i] + 2 * K[1][i] + 2 * K[2][i] + K[3][i]);
-        }
-    }
-}
-
 /* n samples of s seen with line delay g (frames per row; 0: global shutter), noise of
  * sd `noise` px on positions and px/frame on velocities. */
 static void rs_flow(const scene *s, double g, double noise, size_t n, flowcal_flow *flow)
@@ -77,7 +49,7 @@ static void rs_flow(const scene *s, double g, double noise, size_t n, flowcal_fl
         for (it = 0; it < 30 && g != 0; it++) {
             /* the instant row py is read, then where the point is then */
             t = g * (py - 0.5 * s->height);
-            transport(s, X0, t, X);
+            scene_transport(s, X0, t, X); /* exact: Rodrigues */
             px = s->f * X[0] / X[2] + s->cx;
             py = s->f * X[1] / X[2] + s->cy;
         }
