@@ -831,10 +831,11 @@ static int callgrind_one(size_t n, uint64_t seed)
 #ifdef BENCH_HAVE_CALLGRIND
     CALLGRIND_TOGGLE_COLLECT;
 #endif
-    printf("n = %zu status %s f = %.3f (true %.3f) samples %u iterations %u inliers %zu "
-           "refine_iterations %u\n",
-           n, flowcal_status_str(st), (double)res.calib.f, s.f, res.samples,
-           res.iterations, res.n_inliers, res.refine_iterations);
+    printf("n = %zu status %s f = %.3f +- %.3f (true %.3f) fdot %.4g (true %.4g) model %d "
+           "samples %u iterations %u inliers %zu refine_iterations %u\n",
+           n, flowcal_status_str(st), (double)res.calib.f, (double)res.f_sigma, s.f,
+           (double)res.calib.fdot, s.fdot, (int)res.model, res.samples, res.iterations,
+           res.n_inliers, res.refine_iterations);
     free(flow);
     free(work);
     return st == FLOWCAL_OK ? 0 : 1;

@@ -123,10 +123,16 @@ typedef enum flowcal_model {
     FLOWCAL_MODEL_FIXED_FOCAL = 1,  /* f unknown, fdot = 0 */
     FLOWCAL_MODEL_KNOWN_FOCAL = 2,  /* f = opt->focal, fdot = 0: ego-motion only */
     FLOWCAL_MODEL_AUTO = 3          /* FREE or FIXED_FOCAL, as the flow says (default):
-                                       fdot = 0 unless the free fit lowers the cost by
-                                       more than log(n) residual variances (a
-                                       likelihood-ratio test with BIC's penalty);
-                                       result->model says which */
+                                       fdot = 0 unless the free fit's fdot is
+                                       significant, (fdot / fdot_sigma)^2 > log(n)
+                                       (a Wald test with BIC's penalty), and its
+                                       answer puts no more of the inliers behind the
+                                       camera than fdot = 0 does. When the flow does
+                                       not fix fdot (zoom and forward motion explain
+                                       the same radial flow) fdot = 0 is assumed: a
+                                       zooming lens then needs FREE, which answers
+                                       focal_undetermined there. result->model says
+                                       which */
 } flowcal_model;
 
 /* Options. Always start from flowcal_options_init(), then change what you need. */

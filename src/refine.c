@@ -571,11 +571,14 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
         *key = next;
         lambda = lambda > FLOWCAL_R(1e-9) ? lambda * FLOWCAL_R(0.1) : lambda;
         {
-            /* Converged when the step moved the estimate by under a hundredth of its
+            /* Converged when the step moved the estimate by under a thirtieth of its
              * standard deviation: the cost is about (used/2) s^2 with s^2 the residual
              * variance, and a parameter k sd from the minimum costs k^2 s^2 / 2 more,
-             * so a drop below 1e-4 cost / used is k < 0.01. (tol, relative to the
-             * cost, stops it earlier if larger.) */
+             * so a drop below 1e-3 cost / used is k < 0.03. (tol, relative to the
+             * cost, stops it earlier if larger.) 1e-4 (k < 0.01) cost 16% more at
+             * n = 1000 for no realbench or test_accuracy change beyond noise; 1e-2
+             * (k < 0.1) lost a TUM answer and took the 45% outlier ratio 1.05 -> 1.10
+             * (NOTES-DEV decision 40). */
             flowcal_real drop = cost - c1, un = (flowcal_real)(used > 0 ? used : 1u);
             flowcal_real *t;
             const int near = drop * un < FLOWCAL_R(1e-2) * cost;
@@ -593,7 +596,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                 cost = evaluate(&p, key, H, Hd, g, &used);
             }
             if (!(drop > tol * cost) ||
-                !(drop * un > FLOWCAL_R(1e-4) * cost)) {
+                !(drop * un > FLOWCAL_R(1e-3) * cost)) {
                 it++;
                 break;
             }

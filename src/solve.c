@@ -29,8 +29,9 @@
  *      (choose_fixed())                                   (3-30 LM iterations) + 1
  *   8. reconstruct: depths and the sign of v (§6)        1 pass
  *
- * Total 8.5 M / 34.8 M with AUTO (the bench's scenes zoom, so mostly no second
- * refinement), 8.0 M / 28.8 M with FLOWCAL_MODEL_FREE (23.6 M / 114.5 M at cbff415).
+ * The per-stage figures are from 8de6e16; the totals now (bench --callgrind-one, seeds
+ * 1..7, the NOTES-DEV decision 40 commit) 5.86 M / 16.8 M with AUTO (8.5 M / 34.8 M at
+ * 8de6e16, 23.6 M / 114.5 M at cbff415).
  */
 #include "flowcal_internal.h"
 
