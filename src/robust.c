@@ -123,10 +123,10 @@ flowcal_real flowcal_masked_sigma(const flowcal_flow *flow, size_t n, const flow
 }
 
 /* mask = the samples within thr2 of cw, unless that would leave fewer than
- * FLOWCAL_MIN_POINTS (then the mask stands). */
-void flowcal_classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
-                     const flowcal_cw *cw, flowcal_real kappa2, flowcal_real thr2,
-                     flowcal_real *d, uint8_t *mask)
+ * FLOWCAL_MIN_POINTS (then the mask stands); mask NULL: only count them. */
+size_t flowcal_classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
+                        const flowcal_cw *cw, flowcal_real kappa2, flowcal_real thr2,
+                        flowcal_real *d, uint8_t *mask)
 {
     size_t i, kept = 0;
     for (i = 0; i < n; i++) {
@@ -135,10 +135,11 @@ void flowcal_classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
         d[i] = flowcal_distance2(cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
         kept += (d[i] <= thr2) ? 1u : 0u;
     }
-    if (kept >= FLOWCAL_MIN_POINTS) {
+    if (mask != NULL && kept >= FLOWCAL_MIN_POINTS) {
         for (i = 0; i < n; i++) {
             mask[i] = (d[i] <= thr2) ? 1u : 0u;
         }
     }
+    return kept;
 }
 

@@ -497,7 +497,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
          * sigma from the first start's distances over the inliers. */
         flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, cost2 = 0, sigma_c = 0;
         uint32_t it2 = 0;
-        int have1 = (st == FLOWCAL_OK), have2;
+        int have1 = (st == FLOWCAL_OK), have2, plain = 1;
         if (have1) {
             flowcal_key_to_cw(&w->key, &w->kc);
             sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
@@ -506,7 +506,17 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                                  &refine_it, cx.ws) ==
                     FLOWCAL_OK;
         }
-        have2 = flowcal_fit(&cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
+        if (have1) {
+            /* The plain start is a least-squares fit to every sample: with more than
+             * a tenth of them beyond the first start's Tukey cutoff (gross outliers)
+             * it is theirs, and never won (realbench: it wins only where 96.5% or
+             * more are within the cutoff; the bench's 25% outliers: 5 probe
+             * iterations, its fit and often the focal grid, for nothing). */
+            flowcal_key_to_cw(&w->key, &w->kc);
+            plain = n - flowcal_classify(flow, n, &w->Tc, &w->kc, ks2, c2, scratch, NULL) <=
+                    n / 10u;
+        }
+        have2 = plain && flowcal_fit(&cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
                 seed_key(&w->all, &opt, &cx.T, flow, n, NULL, &w->k2) == FLOWCAL_OK;
         if (have2 && !(c2 > 0)) {
             flowcal_key_to_cw(&w->k2, &w->kc);
