@@ -10,7 +10,40 @@
  */
 #include "flowcal_internal.h"
 
-#define PI_3 FLOWCAL_R(1.04719755119659774615) /* pi / 3 */
+#define SQRT3 FLOWCAL_R(1.73205080756887729353) /* sqrt 3 */
+
+/*
+ * 1 - cos x for x in [0, pi/3] (the trigonometric form's angle), by its Taylor series
+ * x^2/2! - x^4/4! + ... in x^2, so that the cubic calls no cos: newlib's cosf carries
+ * the large-argument reduction (__kernel_rem_pio2f, 416 B of stack on Cortex-M4F)
+ * that this range never needs (issue 13). 1 - cos rather than cos keeps sin x =
+ * sqrt((1 - cos x)(1 + cos x)) accurate to rounding down to x = 0, where 1 - cos x
+ * computed from cos x would cancel. The series alternates with falling terms, so the
+ * first term left out bounds the error; the sum is at least x^2/2 (1 - x^2/12) >=
+ * 0.9 x^2/2 here, so term k (x^2k/(2k)!) left out costs at most 2.2 x^(2k-2)/(2k)!
+ * relative, with x^2 <= (pi/3)^2 = 1.097: up to x^10 in float (term 6 left out: 7e-9,
+ * 0.06 FLT_EPSILON; ending at x^8 would cost 7 FLT_EPSILON), up to x^18 in double
+ * (term 10: 2e-18, 0.01 DBL_EPSILON; ending at x^16, 3 DBL_EPSILON). What is left is
+ * Horner's rounding, a few ulps. Coefficients 1/(2k)!.
+ */
+static flowcal_real one_minus_cos(flowcal_real x)
+{
+    flowcal_real x2 = x * x, p;
+#if defined(FLOWCAL_REAL_FLOAT)
+    p = FLOWCAL_R(2.75573192239858906526e-7);
+#else
+    p = FLOWCAL_R(1.56192069685862264622e-16);
+    p = p * x2 - FLOWCAL_R(4.77947733238738529744e-14);
+    p = p * x2 + FLOWCAL_R(1.14707455977297247139e-11);
+    p = p * x2 - FLOWCAL_R(2.08767569878680989792e-9);
+    p = p * x2 + FLOWCAL_R(2.75573192239858906526e-7);
+#endif
+    p = p * x2 - FLOWCAL_R(2.48015873015873015873e-5);
+    p = p * x2 + FLOWCAL_R(1.38888888888888888889e-3);
+    p = p * x2 - FLOWCAL_R(4.16666666666666666667e-2);
+    p = p * x2 + FLOWCAL_R(0.5);
+    return p * x2;
+}
 
 static flowcal_real amax(flowcal_real a, flowcal_real b)
 {
@@ -93,16 +126,20 @@ static int monic(flowcal_real B, flowcal_real C, flowcal_real D, flowcal_real r[
         return 1;
     }
     {
-        /* Three real roots (p < 0): t = 2 sqrt(-p/3) cos(phi/3 - 2 pi k/3). */
+        /* Three real roots (p < 0): t = 2 sqrt(-p/3) cos(phi - 2 pi k/3) with phi =
+         * acos(arg)/3 in [0, pi/3]; for k = 1, 2 by the angle sum, cos(phi -+ 2 pi/3)
+         * = -cos(phi)/2 +- (sqrt 3/2) sin(phi), with sin(phi) >= 0 on that range. */
         flowcal_real s = FLOWCAL_SQRT(-tp);
         flowcal_real arg = -hq / (s * s * s);
-        flowcal_real phi;
+        flowcal_real m, co, si;
         int i;
         arg = arg > 1 ? FLOWCAL_R(1) : (arg < -1 ? FLOWCAL_R(-1) : arg);
-        phi = FLOWCAL_ACOS(arg) * third;
-        r[0] = FLOWCAL_R(2) * s * FLOWCAL_COS(phi) - sh;
-        r[1] = FLOWCAL_R(2) * s * FLOWCAL_COS(phi - FLOWCAL_R(2) * PI_3) - sh;
-        r[2] = FLOWCAL_R(2) * s * FLOWCAL_COS(phi + FLOWCAL_R(2) * PI_3) - sh;
+        m = one_minus_cos(FLOWCAL_ACOS(arg) * third);
+        co = FLOWCAL_R(1) - m;
+        si = FLOWCAL_SQRT(m * (FLOWCAL_R(2) - m));
+        r[0] = FLOWCAL_R(2) * s * co - sh;
+        r[1] = s * (SQRT3 * si - co) - sh;
+        r[2] = -s * (SQRT3 * si + co) - sh;
         *keep = 0;
         for (i = 1; i < 3; i++) {
             if (FLOWCAL_FABS(r[i]) > FLOWCAL_FABS(r[*keep])) {

@@ -21,7 +21,6 @@
 #endif
 #define FLOWCAL_FABS fabsf
 #define FLOWCAL_CBRT cbrtf
-#define FLOWCAL_COS cosf
 #define FLOWCAL_ACOS acosf
 #define FLOWCAL_LOG logf
 #define FLOWCAL_CEIL ceilf
@@ -33,7 +32,6 @@
 #endif
 #define FLOWCAL_FABS fabs
 #define FLOWCAL_CBRT cbrt
-#define FLOWCAL_COS cos
 #define FLOWCAL_ACOS acos
 #define FLOWCAL_LOG log
 #define FLOWCAL_CEIL ceil

@@ -234,6 +234,89 @@ static void test_cubic(void **state)
     }
 }
 
+/*
+ * The trigonometric branch (three real roots of comparable size, cubic.c's own series
+ * for 1 - cos and the angle sum for the other two roots) against a reference: the
+ * roots of the same rounded coefficients by Newton in long double from the roots
+ * the cubic was built from. Both answers are roots of the one cubic p, so they can
+ * differ only by what rounding does to a root: about eps (|a||r|^3 + |b| r^2 + |c||r|
+ * + |d|) / |p'(r)|, the root's condition number times eps (a perturbation of each
+ * coefficient by eps relative). cubic.c claims its roots are those of a cubic within
+ * a few eps of p coefficient by coefficient (the deflation, then the polish), so the
+ * bound asked is 16 of those units; the largest seen is printed. Where long double
+ * is double (Arm), the reference itself is within a few units in double, still
+ * inside 16. Separated by 1% of the roots' size, so that Newton's start lies in its
+ * root's basin.
+ */
+static long double cubic_ref(long double a, long double b, long double c, long double d,
+                             long double x)
+{
+    int it;
+    for (it = 0; it < 60; it++) {
+        long double f = ((a * x + b) * x + c) * x + d;
+        long double df = (3 * a * x + 2 * b) * x + c;
+        long double xn;
+        if (df == 0) {
+            break;
+        }
+        xn = x - f / df;
+        if (xn == x) {
+            break;
+        }
+        x = xn;
+    }
+    return x;
+}
+
+static void test_cubic_trig(void **state)
+{
+    uint64_t st = 2026;
+    int rep, tested = 0;
+    double worst = 0;
+    (void)state;
+    for (rep = 0; rep < 400; rep++) {
+        double r[3], size = pow(10.0, 4 * scene_uniform(&st) - 2);
+        flowcal_real a, b, c, d, got[3];
+        int i, n;
+        for (i = 0; i < 3; i++) {
+            r[i] = size * (2 * scene_uniform(&st) - 1);
+        }
+        if (fabs(r[0] - r[1]) < 0.01 * size || fabs(r[1] - r[2]) < 0.01 * size ||
+            fabs(r[0] - r[2]) < 0.01 * size) {
+            continue;
+        }
+        a = (flowcal_real)(0.5 + scene_uniform(&st));
+        b = (flowcal_real)(-(double)a * (r[0] + r[1] + r[2]));
+        c = (flowcal_real)((double)a * (r[0] * r[1] + r[0] * r[2] + r[1] * r[2]));
+        d = (flowcal_real)(-(double)a * r[0] * r[1] * r[2]);
+        n = flowcal_cubic_roots(a, b, c, d, got);
+        assert_int_equal(n, 3);
+        for (i = 0; i < 3; i++) {
+            long double la = (long double)a, lb = (long double)b, lc = (long double)c,
+                        ld = (long double)d;
+            long double x = cubic_ref(la, lb, lc, ld, (long double)r[i]);
+            long double dp = (3 * la * x + 2 * lb) * x + lc;
+            long double ax = fabsl(x);
+            long double unit = (long double)EPS_REAL *
+                               (((fabsl(la) * ax + fabsl(lb)) * ax + fabsl(lc)) * ax +
+                                fabsl(ld)) /
+                               fabsl(dp);
+            double best = 1e300;
+            int j;
+            for (j = 0; j < 3; j++) {
+                double e = (double)(fabsl((long double)got[j] - x) / unit);
+                best = e < best ? e : best;
+            }
+            worst = best > worst ? best : worst;
+            assert_below(best, 16);
+        }
+        tested++;
+    }
+    assert_true(tested > 200);
+    print_message("cubic, trigonometric branch: %d cubics, largest error %.2f of 16 "
+                  "rounding units\n", tested, worst);
+}
+
 /* ---- constraint, calibration ---- */
 
 static void to_real(const double in[9], flowcal_real out[9])
@@ -527,6 +610,7 @@ int main(void)
         cmocka_unit_test(test_jacobi_spectra),
         cmocka_unit_test(test_jacobi_diagonal_and_random),
         cmocka_unit_test(test_cubic),
+        cmocka_unit_test(test_cubic_trig),
         cmocka_unit_test(test_enforce),
         cmocka_unit_test(test_calibrate_exact),
         cmocka_unit_test(test_calibrate_degenerate),
