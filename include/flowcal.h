@@ -254,13 +254,17 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  * or, with a rolling shutter (opt.line_delay != 0), FLOWCAL_WORKSPACE_SIZE_RS(200),
  * which is enough for every option. The fixed part is 256 bytes (room to align),
  * the pipeline's fixed-size arrays and structs (normal equations, factors, eigen
- * arrays, the starts' estimates: FLOWCAL_WORKSPACE_SCRATCH_REALS reals, 2.9 KB in
- * float, kept here rather than on the stack, which stays near 1.2 KB) and what the
- * eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
+ * arrays, the starts' estimates: FLOWCAL_WORKSPACE_SCRATCH_REALS reals, 3.0 KB in
+ * float; a copy of the options; FLOWCAL_WORKSPACE_STATE_WORDS pointer-sized words
+ * for the stages' shared context; all kept here rather than on the stack) and what
+ * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
-#define FLOWCAL_WORKSPACE_SCRATCH_REALS 727u
-#define FLOWCAL_WORKSPACE_FIXED \
-    (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) + FLOWCAL_EIGEN_WORKSPACE)
+#define FLOWCAL_WORKSPACE_SCRATCH_REALS 743u
+#define FLOWCAL_WORKSPACE_STATE_WORDS 10u
+#define FLOWCAL_WORKSPACE_FIXED                                                       \
+    (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) +                 \
+     sizeof(flowcal_options) + FLOWCAL_WORKSPACE_STATE_WORDS * sizeof(void *) +      \
+     FLOWCAL_EIGEN_WORKSPACE)
 #define FLOWCAL_WORKSPACE_SIZE(n) \
     ((size_t)(n) * (sizeof(flowcal_real) + 1u) + FLOWCAL_WORKSPACE_FIXED)
 #define FLOWCAL_WORKSPACE_SIZE_RS(n) \

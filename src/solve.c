@@ -103,9 +103,14 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
 }
 
 /* What flowcal_solve() keeps from one stage to the next, in the workspace (before the
- * stages' arrays) rather than on its stack: the pairs, keys and calibration of the
- * starts, the frame, the standard deviations, a normalisation matrix. */
+ * stages' arrays) rather than on its stack (issue 13): the options it works with (a
+ * copy, whose model AUTO changes), the stages' context, the LMedS answer, the pairs,
+ * keys and calibration of the starts, the frame, the standard deviations, a
+ * normalisation matrix. */
 typedef struct solve_ws {
+    flowcal_options opt;
+    flowcal_ctx cx;
+    flowcal_lmeds_out lm;
     flowcal_cw cw, pix, cal, all, kc;
     flowcal_key key, k2, kz;
     flowcal_norm Tc;
@@ -113,12 +118,29 @@ typedef struct solve_ws {
     flowcal_real sd[7], H[9];
 } solve_ws;
 
-/* The public size counts both exactly (only reals: no padding). */
-typedef char flowcal_scratch_size_check[(sizeof(solve_ws) + sizeof(flowcal_scratch) ==
+/* The public size counts this and the stages' arrays: FLOWCAL_WORKSPACE_SCRATCH_REALS
+ * is every real of both exactly (the context's 5 and LMedS's 11 included), the options
+ * are sizeof(flowcal_options), and FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size
+ * hold the context's pointers and counts (6), LMedS's sample count and the padding
+ * the compiler puts around them: 7 to 10 words on the ABIs built here (10 on the
+ * Cortex-M7 double build, where a real is aligned to 8 and a pointer is 4). A bound,
+ * not an equality: an ABI that pads more fails here, at compile time. */
+typedef char flowcal_scratch_size_check[(sizeof(solve_ws) + sizeof(flowcal_scratch) <=
                                          FLOWCAL_WORKSPACE_SCRATCH_REALS *
-                                             sizeof(flowcal_real))
+                                                 sizeof(flowcal_real) +
+                                             sizeof(flowcal_options) +
+                                             FLOWCAL_WORKSPACE_STATE_WORDS * sizeof(void *))
                                             ? 1
                                             : -1];
+
+/* What the workspace is aligned to: the largest size among the types in solve_ws (a
+ * real, a pointer, size_t; the enums, ints and uint32_t of the options and the counts
+ * are 4 bytes). These sizes are powers of two and each type's alignment divides its
+ * size, so the largest is a multiple of every alignment. */
+#define SOLVE_MAX(a, b) ((a) > (b) ? (a) : (b))
+#define SOLVE_ALIGN \
+    SOLVE_MAX(SOLVE_MAX(sizeof(flowcal_real), sizeof(void *)), \
+              SOLVE_MAX(sizeof(size_t), sizeof(uint32_t)))
 
 static flowcal_status check_options(const flowcal_options *o)
 {
@@ -343,9 +365,9 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                              flowcal_result *result, uint8_t *inliers,
                              flowcal_real *depth, flowcal_real *points)
 {
-    flowcal_options opt;
+    flowcal_options *opt;
     solve_ws *w;
-    flowcal_ctx cx = {NULL, 0, {0, 0, 1, 1}, FLOWCAL_W_SAMPSON, 1, NULL, NULL, NULL};
+    flowcal_ctx *cx;
     flowcal_real ks2 = 0;
     flowcal_real *scratch, sigma = 0, c2_lm = 0; /* the refinement's Tukey cutoff */
     flowcal_status st;
@@ -375,23 +397,17 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (flow == NULL) {
         return FLOWCAL_ERR_BAD_ARG;
     }
-    if (opt_in != NULL) {
-        opt = *opt_in;
-    } else {
-        flowcal_options_init(&opt);
-    }
-    st = check_options(&opt);
-    auto_model = (opt.model == FLOWCAL_MODEL_AUTO);
-    if (auto_model) {
-        opt.model = FLOWCAL_MODEL_FREE; /* until choose_fixed() has looked */
-    }
+    /* The checks read the caller's options (the defaults pass them); the copy the
+     * stages use, whose model AUTO changes, lives in the workspace once it is known to
+     * be large enough. */
+    st = (opt_in != NULL) ? check_options(opt_in) : FLOWCAL_OK;
     if (st == FLOWCAL_OK && n < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_POINTS;
     }
     if (st == FLOWCAL_OK && n > 0xFFFFFFFFu) {
         st = FLOWCAL_ERR_BAD_ARG; /* sample indices are 32-bit */
     }
-    need = flowcal_workspace_size(n, &opt);
+    need = flowcal_workspace_size(n, opt_in);
     if (st == FLOWCAL_OK && (work == NULL || need == 0 || work_size < need)) {
         st = FLOWCAL_ERR_WORKSPACE;
     }
@@ -406,54 +422,67 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         return st;
     }
 
-    /* Carve the workspace, aligned for the real type: what this function keeps
-     * (solve_ws) and the stages' arrays (flowcal_scratch), FLOWCAL_WORKSPACE_SCRATCH_REALS
-     * reals together, then n reals, with a
-     * rolling shutter n flow samples, then the n-byte mask, then the eigen-solver's
+    /* Carve the workspace, aligned for the real type and pointers (SOLVE_ALIGN): what
+     * this function keeps (solve_ws) and the stages' arrays (flowcal_scratch), then n
+     * reals, with a rolling shutter n flow samples, then the n-byte mask, then the
+     * eigen-solver's
      * FLOWCAL_EIGEN_WORKSPACE bytes (none for Jacobi; it aligns them itself). The size
      * already holds the padding (256 >= alignment in FLOWCAL_WORKSPACE_FIXED). */
     base = (uintptr_t)work;
-    pad = (size_t)((sizeof(flowcal_real) - base % sizeof(flowcal_real)) %
-                   sizeof(flowcal_real));
+    pad = (size_t)((SOLVE_ALIGN - base % SOLVE_ALIGN) % SOLVE_ALIGN);
     w = (solve_ws *)(void *)((unsigned char *)work + pad);
-    cx.ws = (flowcal_scratch *)(void *)(w + 1);
-    scratch = (flowcal_real *)(void *)(cx.ws + 1);
+    opt = &w->opt;
+    if (opt_in != NULL) {
+        *opt = *opt_in;
+    } else {
+        flowcal_options_init(opt);
+    }
+    auto_model = (opt->model == FLOWCAL_MODEL_AUTO);
+    if (auto_model) {
+        opt->model = FLOWCAL_MODEL_FREE; /* until choose_fixed() has looked */
+    }
+    cx = &w->cx;
+    cx->T.mx = 0;
+    cx->T.my = 0;
+    cx->T.s = 1;
+    cx->T.tau = 1;
+    cx->ws = (flowcal_scratch *)(void *)(w + 1);
+    scratch = (flowcal_real *)(void *)(cx->ws + 1);
     for (i = 0; i < 7; i++) {
         w->sd[i] = 0;
     }
     mask = (uint8_t *)(void *)(scratch + n);
-    if (opt.line_delay != 0) {
+    if (opt->line_delay != 0) {
         /* A rolling shutter's velocities made a global shutter's (rolling_shutter.c),
          * into the workspace: every stage from here reads the corrected copy. */
         flowcal_flow *rs = (flowcal_flow *)(void *)(scratch + n);
         mask = (uint8_t *)(void *)(rs + n);
-        st = flowcal_rolling_shutter(flow, NULL, n, opt.line_delay, 0, rs);
+        st = flowcal_rolling_shutter(flow, NULL, n, opt->line_delay, 0, rs);
         if (st != FLOWCAL_OK) {
             result->status = st;
             return st;
         }
         flow = rs;
     }
-    cx.flow = flow;
-    cx.n = n;
-    cx.opt = &opt;
-    cx.eig_work = mask + n;
+    cx->flow = flow;
+    cx->n = n;
+    cx->opt = opt;
+    cx->eig_work = mask + n;
 
-    st = flowcal_normalize_fit(flow, n, NULL, scratch, &cx.T);
+    st = flowcal_normalize_fit(flow, n, NULL, scratch, &cx->T);
     /* In normalised units the velocity noise scales by tau relative to the position
      * noise (mdot' = s tau mdot, m' = s m). */
-    cx.kappa2 = opt.noise_ratio * cx.T.tau * opt.noise_ratio * cx.T.tau;
-    cx.wt = (opt.estimator == FLOWCAL_EST_IRLS_PAPER) ? FLOWCAL_W_PAPER : FLOWCAL_W_SAMPSON;
-    if (cx.wt == FLOWCAL_W_PAPER) {
-        cx.kappa2 = 1; /* the paper's delta weighs velocity and position alike here */
+    cx->kappa2 = opt->noise_ratio * cx->T.tau * opt->noise_ratio * cx->T.tau;
+    cx->wt = (opt->estimator == FLOWCAL_EST_IRLS_PAPER) ? FLOWCAL_W_PAPER : FLOWCAL_W_SAMPSON;
+    if (cx->wt == FLOWCAL_W_PAPER) {
+        cx->kappa2 = 1; /* the paper's delta weighs velocity and position alike here */
     }
     if (st == FLOWCAL_OK) {
-        if (opt.robust) {
-            flowcal_lmeds_out lm;
-            st = flowcal_lmeds(&cx, scratch, mask, &lm);
-            samples = lm.samples;
-            sigma = lm.sigma;
-            w->cw = lm.cw;
+        if (opt->robust) {
+            st = flowcal_lmeds(cx, scratch, mask, &w->lm);
+            samples = w->lm.samples;
+            sigma = w->lm.sigma;
+            w->cw = w->lm.cw;
 
         } else {
             for (i = 0; i < n; i++) {
@@ -465,30 +494,30 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK && count_marked(mask, n) < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
-    if (st == FLOWCAL_OK && opt.robust &&
-        sigma * FLOWCAL_SQRT(cx.kappa2) >= FLOWCAL_R(0.5) * FLOWCAL_SQRT2) {
+    if (st == FLOWCAL_OK && opt->robust &&
+        sigma * FLOWCAL_SQRT(cx->kappa2) >= FLOWCAL_R(0.5) * FLOWCAL_SQRT2) {
         /* The LMedS fit misses by half the median speed (sqrt 2 in these units; the
          * Sampson distance counts velocity error as velocity / kappa): it explains
          * nothing, as for a field of random vectors. Saying so beats any number. */
         st = FLOWCAL_ERR_NO_CONSENSUS;
     }
-    if (st == FLOWCAL_OK && opt.robust) {
+    if (st == FLOWCAL_OK && opt->robust) {
         /* Normalise again on the inliers alone: the outliers' flow (often the fastest)
          * should not set the unit of time for the fit. */
-        st = flowcal_normalize_fit(flow, n, mask, scratch, &cx.T);
-        cx.kappa2 = (cx.wt == FLOWCAL_W_PAPER)
+        st = flowcal_normalize_fit(flow, n, mask, scratch, &cx->T);
+        cx->kappa2 = (cx->wt == FLOWCAL_W_PAPER)
                         ? FLOWCAL_R(1)
-                        : opt.noise_ratio * cx.T.tau * opt.noise_ratio * cx.T.tau;
+                        : opt->noise_ratio * cx->T.tau * opt->noise_ratio * cx->T.tau;
     }
-    calib_frame(&cx.T, &opt, &w->Tc, &ks2);
+    calib_frame(&cx->T, opt, &w->Tc, &ks2);
     robust_ok = (st == FLOWCAL_OK); /* what follows may fail and be rescued */
     if (st == FLOWCAL_OK) {
-        st = flowcal_fit(&cx, mask, fit_steps(&opt), &w->cw, &iterations);
+        st = flowcal_fit(cx, mask, fit_steps(opt), &w->cw, &iterations);
     }
     if (st == FLOWCAL_OK) {
-        st = seed_key(&w->cw, &opt, &cx.T, flow, n, mask, &w->key);
+        st = seed_key(&w->cw, opt, &cx->T, flow, n, mask, &w->key);
     }
-    if (robust_ok && opt.refine && opt.robust) {
+    if (robust_ok && opt->refine && opt->robust) {
         /* Two starts of the Tukey refinement, the lower cost wins: the robust fit's
          * and the plain fit's on all samples (on real flow without gross outliers the
          * trimmed start can end in a worse basin, or have no closed form, where the
@@ -501,12 +530,12 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             flowcal_key_to_cw(&w->key, &w->kc);
             sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
             c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
-            have1 = refine_start(flow, n, &w->Tc, &opt, opt.max_iterations, ks2, c2, &w->key, &cost,
-                                 &refine_it, cx.ws) ==
+            have1 = refine_start(flow, n, &w->Tc, opt, opt->max_iterations, ks2, c2, &w->key, &cost,
+                                 &refine_it, cx->ws) ==
                     FLOWCAL_OK;
         }
-        have2 = flowcal_fit(&cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
-                seed_key(&w->all, &opt, &cx.T, flow, n, NULL, &w->k2) == FLOWCAL_OK;
+        have2 = flowcal_fit(cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
+                seed_key(&w->all, opt, &cx->T, flow, n, NULL, &w->k2) == FLOWCAL_OK;
         if (have2 && !(c2 > 0)) {
             flowcal_key_to_cw(&w->k2, &w->kc);
             sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
@@ -518,14 +547,14 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
              * (with gross outliers the plain fit's) does not get there, and would
              * otherwise take the full max_iterations to say so. */
             uint32_t it3 = 0;
-            uint32_t probe = (opt.max_iterations < PROBE_ITERATIONS) ? opt.max_iterations
+            uint32_t probe = (opt->max_iterations < PROBE_ITERATIONS) ? opt->max_iterations
                                                                       : PROBE_ITERATIONS;
-            have2 = refine_start(flow, n, &w->Tc, &opt, probe, ks2, c2, &w->k2, &cost2, &it2, cx.ws) ==
+            have2 = refine_start(flow, n, &w->Tc, opt, probe, ks2, c2, &w->k2, &cost2, &it2, cx->ws) ==
                     FLOWCAL_OK && (!have1 || cost2 < cost);
-            if (have2 && it2 == probe && opt.max_iterations > it2) {
-                probe = opt.max_iterations - it2;
-                have2 = refine_start(flow, n, &w->Tc, &opt, probe, ks2, c2, &w->k2, &cost2, &it3,
-                                     cx.ws) ==
+            if (have2 && it2 == probe && opt->max_iterations > it2) {
+                probe = opt->max_iterations - it2;
+                have2 = refine_start(flow, n, &w->Tc, opt, probe, ks2, c2, &w->k2, &cost2, &it3,
+                                     cx->ws) ==
                         FLOWCAL_OK && (!have1 || cost2 < cost);
                 it2 += it3;
             }
@@ -542,64 +571,64 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         if (st == FLOWCAL_OK) {
             flowcal_key_to_cw(&w->key, &w->kc);
             flowcal_classify(flow, n, &w->Tc, &w->kc, ks2,
-                             opt.inlier_k * opt.inlier_k * sigma_c * sigma_c, scratch, mask);
+                             opt->inlier_k * opt->inlier_k * sigma_c * sigma_c, scratch, mask);
         }
         c2_lm = c2;
     }
-    if (st == FLOWCAL_OK && opt.refine) {
+    if (st == FLOWCAL_OK && opt->refine) {
         uint32_t it = 0;
-        st = finish_key(flow, n, &w->Tc, &opt, ks2, mask, &w->key, w->sd, &it, cx.ws);
+        st = finish_key(flow, n, &w->Tc, opt, ks2, mask, &w->key, w->sd, &it, cx->ws);
         refine_it += it;
         if (st == FLOWCAL_OK && auto_model &&
-            choose_fixed(flow, n, mask, &w->Tc, &opt, ks2, c2_lm, &w->key, w->sd, &w->kz, &refine_it,
-                         cx.ws)) {
-            opt.model = FLOWCAL_MODEL_FIXED_FOCAL;
+            choose_fixed(flow, n, mask, &w->Tc, opt, ks2, c2_lm, &w->key, w->sd, &w->kz, &refine_it,
+                         cx->ws)) {
+            opt->model = FLOWCAL_MODEL_FIXED_FOCAL;
             w->key = w->kz;
-            st = finish_key(flow, n, &w->Tc, &opt, ks2, mask, &w->key, w->sd, &it, cx.ws);
+            st = finish_key(flow, n, &w->Tc, opt, ks2, mask, &w->key, w->sd, &it, cx->ws);
             refine_it += it;
         }
     }
-    if (st == FLOWCAL_OK && opt.refine && opt.model != FLOWCAL_MODEL_KNOWN_FOCAL &&
+    if (st == FLOWCAL_OK && opt->refine && opt->model != FLOWCAL_MODEL_KNOWN_FOCAL &&
         undetermined(&w->key, w->sd)) {
         st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
     }
-    if (st == FLOWCAL_OK && opt.refine) {
+    if (st == FLOWCAL_OK && opt->refine) {
         /* the pair the refined parameters define, back in pixels */
         flowcal_key_to_cw(&w->key, &w->cal);
         flowcal_normalize_matrix(&w->Tc, w->H);
-        flowcal_cw_transform(&w->cal, w->H, cx.T.tau, &w->pix);
+        flowcal_cw_transform(&w->cal, w->H, cx->T.tau, &w->pix);
         refined = 1;
     }
     if (st == FLOWCAL_OK) {
         /* f'' = s f, fdot'' = s tau fdot, omega'' = tau omega (time unit tau). */
-        w->key.f /= cx.T.s;
-        w->key.fdot /= cx.T.s * cx.T.tau;
-        w->key.omega[0] /= cx.T.tau;
-        w->key.omega[1] /= cx.T.tau;
-        w->key.omega[2] /= cx.T.tau;
-        if (opt.model == FLOWCAL_MODEL_KNOWN_FOCAL) {
-            w->key.f = opt.focal; /* exactly as given, not through s and back */
+        w->key.f /= cx->T.s;
+        w->key.fdot /= cx->T.s * cx->T.tau;
+        w->key.omega[0] /= cx->T.tau;
+        w->key.omega[1] /= cx->T.tau;
+        w->key.omega[2] /= cx->T.tau;
+        if (opt->model == FLOWCAL_MODEL_KNOWN_FOCAL) {
+            w->key.f = opt->focal; /* exactly as given, not through s and back */
         }
         flowcal_key_to_calibration(&w->key, &w->calib);
-        st = flowcal_reconstruct(flow, n, opt.cx, opt.cy, mask, &w->calib, depth, points);
+        st = flowcal_reconstruct(flow, n, opt->cx, opt->cy, mask, &w->calib, depth, points);
     }
     result->samples = samples;
     result->iterations = iterations;
     result->refine_iterations = refine_it;
-    result->model = opt.model;
+    result->model = opt->model;
     result->status = st;
     if (mask_set) {
         /* what the robust step found, even when a later stage failed */
         result->n_inliers = count_marked(mask, n);
-        result->sigma = sigma / cx.T.s;
+        result->sigma = sigma / cx->T.s;
     }
     if (st != FLOWCAL_OK) {
         return st;
     }
     /* pi(C, W) in pixel coordinates: m' = H m and mdot' = tau H mdot. */
     if (!refined) {
-        flowcal_normalize_matrix(&cx.T, w->H);
-        flowcal_cw_transform(&w->cw, w->H, cx.T.tau, &w->pix);
+        flowcal_normalize_matrix(&cx->T, w->H);
+        flowcal_cw_transform(&w->cw, w->H, cx->T.tau, &w->pix);
     }
     (void)flowcal_cw_normalize(&w->pix);
     flowcal_cw_to_mat(&w->pix, result->C, result->W);
@@ -607,10 +636,10 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (refined) {
         /* back from the calibration frame as the estimates themselves */
         int j;
-        result->f_sigma = scale_sd(w->sd[0], cx.T.s);
-        result->fdot_sigma = scale_sd(w->sd[1], cx.T.s * cx.T.tau);
+        result->f_sigma = scale_sd(w->sd[0], cx->T.s);
+        result->fdot_sigma = scale_sd(w->sd[1], cx->T.s * cx->T.tau);
         for (j = 0; j < 3; j++) {
-            result->omega_sigma[j] = scale_sd(w->sd[2 + j], cx.T.tau);
+            result->omega_sigma[j] = scale_sd(w->sd[2 + j], cx->T.tau);
         }
         result->v_dir_sigma = w->sd[5];
     }
