@@ -42,6 +42,11 @@ typedef struct flowcal_cw {
     flowcal_real w[3];
 } flowcal_cw;
 
+/* The key parameters f, fdot, omega, v of a pair (calibrate.c, refine.c). */
+typedef struct flowcal_key {
+    flowcal_real f, fdot, omega[3], v[3];
+} flowcal_key;
+
 /* The 9-vector e = [c11, r c12, r c13, c22, r c23, c33, r w1, r w2, r w3], r = sqrt 2,
  * so that |e|^2 = ||C||^2 + ||W||^2 and the paper's normalisation is |e| = 1. */
 void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9]);
@@ -264,20 +269,33 @@ typedef struct flowcal_est_ws {
 
 /* flowcal_block_jackknife() (uncertainty.c). */
 typedef struct flowcal_jk_ws {
-    flowcal_real D[9 * 7];              /* the pair's derivative at the key */
     flowcal_real jk[7 * 7];             /* the jackknife covariance */
     flowcal_real mean[7], m2[7 * 7];    /* Welford's running mean and outer products */
     flowcal_real Hb[7 * 7], L[7 * 7];   /* one cell: H - H_b and its factor */
     flowcal_real gb[7], x[7], dx[7], Hd[7];
 } flowcal_jk_ws;
 
+/* refine.c's parameter directions (param_derivative(), apply(), covariance()): the
+ * epipole u, its tangents t1, t2 and v's s1, s2; one direction as a change of the key
+ * and of the pair; a unit vector for the covariance's columns. */
+typedef struct flowcal_dir_ws {
+    flowcal_real u[3], t1[3], t2[3], s1[3], s2[3];
+    flowcal_key d;
+    flowcal_cw dcw;
+    flowcal_real e[7];
+} flowcal_dir_ws;
+
 /* flowcal_refine() (refine.c), with the jackknife it calls. */
 typedef struct flowcal_refine_ws {
     flowcal_real H[7 * 7], Hd[7], g[7]; /* normal equations and H's diagonal */
     flowcal_real Hn[7 * 7], Hdn[7], gn[7]; /* the same at the trial point */
     flowcal_real L[7 * 7];              /* Cholesky factor of the damped H */
-    flowcal_real D[9 * 7];              /* evaluate()'s derivative of the pair */
+    flowcal_real D[9 * 7];              /* the derivative of the pair (also the jackknife's) */
     flowcal_real cov[7 * 7], G[7][7];   /* covariance and the reported quantities' gradients */
+    flowcal_real x[7];                  /* the step */
+    flowcal_key next;                   /* the trial point */
+    flowcal_cw cw;                      /* evaluate()'s pair */
+    flowcal_dir_ws dir;
     flowcal_jk_ws jk;
 } flowcal_refine_ws;
 
@@ -402,11 +420,8 @@ flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
 /* ---- calibrate.c: closed-form self-calibration (§5) ---- */
 
 /* Key parameters in the paper's frame from cw with the principal point at the origin
- * (after the reduction C1 = A2^-T C A2^-1 of §5). v has v3 >= 0 and unit length. */
-typedef struct flowcal_key {
-    flowcal_real f, fdot, omega[3], v[3];
-} flowcal_key;
-
+ * (after the reduction C1 = A2^-T C A2^-1 of §5). v has v3 >= 0 and unit length.
+ * (flowcal_key: at the top of this header.) */
 flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
                                          flowcal_key *key);
 /* Paper frame -> OpenCV frame: x_cv = diag(-1, -1, 1) x_paper (docs/method.md). */
@@ -448,13 +463,10 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                               uint32_t *iterations, flowcal_refine_ws *ws);
 
 /* The pieces of refine.c that uncertainty.c shares (7 = the refinement's coordinates:
- * f, fdot, f omega1, f omega2, omega3 and two angles of the epipole): D, the pair's
- * derivative over them at k (9 x 7, row-major; 0 columns for what the model holds); a
- * sample's Jacobian of its Sampson distance d from its residual gradient gr
+ * f, fdot, f omega1, f omega2, omega3 and two angles of the epipole): a sample's
+ * Jacobian of its Sampson distance d from its residual gradient gr
  * (gg = |gr|^2); whether coordinate j is free; the Cholesky factor of the free block of
  * H + lambda diag(Hd) (0: not positive definite) and the solve with it. */
-void flowcal_refine_derivative(const flowcal_key *k, flowcal_model model,
-                               flowcal_real D[9 * 7]);
 void flowcal_refine_sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
                                     const flowcal_real gr[4], flowcal_real sq,
                                     flowcal_real d, flowcal_real kap,
@@ -474,12 +486,15 @@ void flowcal_refine_chol_solve(const flowcal_real L[7 * 7], flowcal_real x[7]);
  * Returns 1 with cov (7 x 7, row-major, in the refinement's coordinates, 0 in held
  * rows and columns) the jackknife covariance; 0, cov untouched, when fewer than 6 cells
  * hold samples (the caller keeps s^2 H^-1); -1, cov untouched, when without some cell
- * H is not positive definite (the data without it do not fix theta). ws: the arrays,
- * in the workspace.
+ * H is not positive definite (the data without it do not fix theta). D: the pair's
+ * derivative over the coordinates at key (9 x 7, row-major; 0 columns for what the
+ * model holds), the refinement's, which has just computed it. ws: the arrays, in the
+ * workspace.
  */
 int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *use,
                             const flowcal_norm *Tc, flowcal_real kappa, flowcal_model model,
-                            const flowcal_key *key, const flowcal_real H[7 * 7],
+                            const flowcal_key *key, const flowcal_real D[9 * 7],
+                            const flowcal_real H[7 * 7],
                             const flowcal_real g[7], flowcal_real cov[7 * 7],
                             flowcal_jk_ws *ws);
 

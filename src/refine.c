@@ -196,26 +196,26 @@ typedef struct problem {
     flowcal_real c2;
     flowcal_model model;
     int newton; /* H with Tukey's rho'' rather than the IRLS weight (see evaluate()) */
-    flowcal_real *D; /* evaluate()'s 9 x NP derivative of the pair, in the workspace */
+    flowcal_real *D; /* the 9 x NP derivative of the pair at evaluate()'s k, in the workspace */
+    flowcal_cw *cw;  /* the pair at evaluate()'s k, in the workspace */
 } problem;
 
-/* D (9 x NP, row-major): the pair's derivative along each parameter at k, 0 when held. */
-static void param_derivative(const flowcal_key *k, flowcal_model model, flowcal_real D[9 * NP])
+/* D (9 x NP, row-major): the pair's derivative along each parameter at k, 0 when held.
+ * w: its vectors (the workspace's: issue 13's stack). */
+static void param_derivative(const flowcal_key *k, flowcal_model model, flowcal_real D[9 * NP],
+                             flowcal_dir_ws *w)
 {
-    flowcal_real t1[3], t2[3], u[3];
     int a, b;
-    epipole(k, u);
-    tangents(u, t1, t2);
+    epipole(k, w->u);
+    tangents(w->u, w->t1, w->t2);
     for (a = 0; a < NP; a++) {
-        flowcal_key dk;
-        flowcal_cw dcw;
-        direction(a, k, u, t1, t2, &dk);
-        key_to_dcw(k, &dk, &dcw);
+        direction(a, k, w->u, w->t1, w->t2, &w->d);
+        key_to_dcw(k, &w->d, &w->dcw);
         for (b = 0; b < 6; b++) {
-            D[b * NP + a] = is_free(model, a) ? dcw.c[b] : FLOWCAL_R(0);
+            D[b * NP + a] = is_free(model, a) ? w->dcw.c[b] : FLOWCAL_R(0);
         }
         for (b = 0; b < 3; b++) {
-            D[(6 + b) * NP + a] = is_free(model, a) ? dcw.w[b] : FLOWCAL_R(0);
+            D[(6 + b) * NP + a] = is_free(model, a) ? w->dcw.w[b] : FLOWCAL_R(0);
         }
     }
 }
@@ -289,7 +289,9 @@ static void accumulate(flowcal_real H[NP * NP], const flowcal_real J[NP], flowca
  * in x, y, kappa u, kappa v). Both r and the gradient are linear in the pair's nine
  * numbers p = (c, w), so the derivative of d over p is (a - d G^T grad / |grad|) /
  * |grad| with a = dr/dp and G = dgrad/dp (about 20 operations), and over theta it is
- * D^T of that, D the 9 x NP derivative of p over theta (key_to_dcw, once per call).
+ * D^T of that, D the 9 x NP derivative of p over theta at k (param_derivative(), which
+ * the caller runs first: not from here, so that its frame and evaluate()'s do not
+ * stack, issue 13).
  * Per sample that is a third of differentiating the residual and its gradient along
  * every parameter. (Summing the 9x9 normal matrix over p and forming D^T N D once would
  * halve it again, but in single precision it loses H's weakest direction on exact
@@ -298,14 +300,14 @@ static void accumulate(flowcal_real H[NP * NP], const flowcal_real J[NP], flowca
 static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_real H[NP * NP],
                              flowcal_real Hd[NP], flowcal_real g[NP], size_t *used)
 {
-    flowcal_cw cw;
-    flowcal_real *D = p->D, cost = 0;
+    flowcal_cw *cw = p->cw;
+    const flowcal_real *D = p->D;
+    flowcal_real cost = 0;
     const flowcal_real kap = p->kappa;
     size_t i, cnt = 0;
     int a;
-    flowcal_key_to_cw(k, &cw);
+    flowcal_key_to_cw(k, cw);
     if (H != NULL) {
-        param_derivative(k, p->model, D);
         for (a = 0; a < NP * NP; a++) {
             H[a] = 0;
         }
@@ -320,7 +322,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
             continue;
         }
         flowcal_normalize_point(p->Tc, &p->flow[i], m, md);
-        flowcal_residual_grad(&cw, kap, m, md, &r, gr);
+        flowcal_residual_grad(cw, kap, m, md, &r, gr);
         gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
         if (!(gg > 0)) {
             continue; /* no distance defined here */
@@ -428,11 +430,12 @@ static void chol_solve(const flowcal_real L[NP * NP], flowcal_real x[NP])
     }
 }
 
-/* k moved by the step x in the coordinates of direction(); 0 if f would not stay > 0. */
+/* k moved by the step x in the coordinates of direction(); 0 if f would not stay > 0.
+ * w: the epipole and its tangents. */
 static int apply(const flowcal_key *k, const flowcal_real x[NP], flowcal_model model,
-                 flowcal_key *out)
+                 flowcal_key *out, flowcal_dir_ws *w)
 {
-    flowcal_real u[3], t1[3], t2[3], nv, f, z = k->fdot / k->f, a0, a1;
+    flowcal_real *u = w->u, *t1 = w->t1, *t2 = w->t2, nv, f, z = k->fdot / k->f, a0, a1;
     int i;
     epipole(k, u);
     tangents(u, t1, t2);
@@ -474,15 +477,16 @@ static int apply(const flowcal_key *k, const flowcal_real x[NP], flowcal_model m
  * a factor, L = NULL) from H's Cholesky factor L, and the gradient G[a][q] along
  * coordinate a of each reported quantity q: f, fdot, omega 1..3 and the two tangent
  * angles of v (sd = sqrt of G[.][q]^T cov G[.][q]: the coordinates of the refinement are
- * not the reported quantities). */
+ * not the reported quantities). w: the vectors. */
 static void covariance(const flowcal_real L[NP * NP], flowcal_model model, flowcal_real s2,
                        const flowcal_key *k, flowcal_real cov[NP * NP],
-                       flowcal_real G[NP][NP])
+                       flowcal_real G[NP][NP], flowcal_dir_ws *w)
 {
-    flowcal_real u[3], t1[3], t2[3], s1[3], s2v[3];
+    flowcal_real *u = w->u, *t1 = w->t1, *t2 = w->t2, *s1 = w->s1, *s2v = w->s2;
+    flowcal_real *e = w->e;
+    flowcal_key *d = &w->d;
     int a, i;
     for (a = 0; a < NP; a++) {
-        flowcal_real e[NP];
         for (i = 0; i < NP; i++) {
             e[i] = (i == a) ? FLOWCAL_R(1) : FLOWCAL_R(0);
         }
@@ -499,15 +503,14 @@ static void covariance(const flowcal_real L[NP * NP], flowcal_model model, flowc
     tangents(u, t1, t2);
     tangents(k->v, s1, s2v);
     for (a = 0; a < NP; a++) {
-        flowcal_key d;
-        direction(a, k, u, t1, t2, &d);
-        G[a][0] = d.f;
-        G[a][1] = d.fdot;
-        G[a][2] = d.omega[0];
-        G[a][3] = d.omega[1];
-        G[a][4] = d.omega[2];
-        G[a][5] = d.v[0] * s1[0] + d.v[1] * s1[1] + d.v[2] * s1[2];
-        G[a][6] = d.v[0] * s2v[0] + d.v[1] * s2v[1] + d.v[2] * s2v[2];
+        direction(a, k, u, t1, t2, d);
+        G[a][0] = d->f;
+        G[a][1] = d->fdot;
+        G[a][2] = d->omega[0];
+        G[a][3] = d->omega[1];
+        G[a][4] = d->omega[2];
+        G[a][5] = d->v[0] * s1[0] + d->v[1] * s1[1] + d->v[2] * s1[2];
+        G[a][6] = d->v[0] * s2v[0] + d->v[1] * s2v[1] + d->v[2] * s2v[2];
     }
 }
 
@@ -536,16 +539,19 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
     p.model = model;
     p.newton = 0;
     p.D = ws->D;
+    p.cw = &ws->cw;
     for (j = 0; j < NP; j++) {
         free_count += is_free(model, j);
     }
+    param_derivative(key, model, p.D, &ws->dir);
     cost = evaluate(&p, key, H, Hd, g, &used);
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
     for (it = 0; it < max_iterations; it++) {
-        flowcal_key next;
-        flowcal_real x[NP], c1 = cost;
+        /* the trial point and the step, in the workspace (issue 13) */
+        flowcal_key *next = &ws->next;
+        flowcal_real *x = ws->x, c1 = cost;
         int tries, accepted = 0;
         size_t u1;
         /* At most 12 tenfold increases of lambda: from 1e-4 to 1e8 times the diagonal,
@@ -556,8 +562,9 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                     x[j] = is_free(model, j) ? -g[j] : FLOWCAL_R(0);
                 }
                 chol_solve(L, x);
-                if (apply(key, x, model, &next)) {
-                    c1 = evaluate(&p, &next, Hn, Hdn, gn, &u1);
+                if (apply(key, x, model, next, &ws->dir)) {
+                    param_derivative(next, model, p.D, &ws->dir);
+                    c1 = evaluate(&p, next, Hn, Hdn, gn, &u1);
                     accepted = (c1 <= cost) && (u1 >= FLOWCAL_MIN_POINTS);
                 }
             }
@@ -568,7 +575,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
         if (!accepted) {
             break; /* no step lowers the cost: a minimum, to working precision */
         }
-        *key = next;
+        *key = *next;
         lambda = lambda > FLOWCAL_R(1e-9) ? lambda * FLOWCAL_R(0.1) : lambda;
         {
             /* Converged when the step moved the estimate by under a hundredth of its
@@ -590,6 +597,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                  * 12.1%, and the RS-corrected flows 3.0% -> 4.4%); the trial's
                  * equations had the IRLS weight, so they are formed again with rho'' */
                 p.newton = 1;
+                param_derivative(key, model, p.D, &ws->dir);
                 cost = evaluate(&p, key, H, Hd, g, &used);
             }
             if (!(drop > tol * cost) ||
@@ -619,7 +627,7 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
          * the residuals are, and huge when they are noise. */
         int ok = cholesky(H, Hd, model, FLOWCAL_R(0), L) ||
                  cholesky(H, Hd, model, FLOWCAL_R(64) * FLOWCAL_EPS, L);
-        covariance(ok ? L : NULL, model, s2, key, cov, G);
+        covariance(ok ? L : NULL, model, s2, key, cov, G, &ws->dir);
         {
             /* f's sd under the noise model alone, for solve.c's test of whether the
              * flow fixes f at all */
@@ -638,8 +646,9 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
              * differences), and the block jackknife sees them (uncertainty.c): its
              * covariance of the coordinates replaces cov when the samples fill enough
              * cells; a cell that alone fixes a direction leaves theta undetermined. */
-            if (flowcal_block_jackknife(flow, n, use, Tc, p.kappa, model, key, H, g, cov,
-                                        &ws->jk) < 0) {
+            param_derivative(key, model, ws->D, &ws->dir);
+            if (flowcal_block_jackknife(flow, n, use, Tc, p.kappa, model, key, ws->D, H, g,
+                                        cov, &ws->jk) < 0) {
                 ok = 0;
             }
         }
@@ -782,12 +791,6 @@ flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const
 
 /* For uncertainty.c, which differentiates the samples cell by cell as evaluate() does
  * them all: the same derivatives and the same factorisation, not copies of them. */
-void flowcal_refine_derivative(const flowcal_key *k, flowcal_model model,
-                               flowcal_real D[9 * NP])
-{
-    param_derivative(k, model, D);
-}
-
 void flowcal_refine_sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
                                     const flowcal_real gr[4], flowcal_real sq,
                                     flowcal_real d, flowcal_real kap,

@@ -123,15 +123,20 @@ typedef struct solve_ws {
  * are sizeof(flowcal_options), and FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size
  * hold the context's pointers and counts (6), LMedS's sample count and the padding
  * the compiler puts around them: 7 to 10 words on the ABIs built here (10 on the
- * Cortex-M7 double build, where a real is aligned to 8 and a pointer is 4). A bound,
- * not an equality: an ABI that pads more fails here, at compile time. */
-typedef char flowcal_scratch_size_check[(sizeof(solve_ws) + sizeof(flowcal_scratch) <=
-                                         FLOWCAL_WORKSPACE_SCRATCH_REALS *
-                                                 sizeof(flowcal_real) +
-                                             sizeof(flowcal_options) +
-                                             FLOWCAL_WORKSPACE_STATE_WORDS * sizeof(void *))
-                                            ? 1
-                                            : -1];
+ * Cortex-M7 double build, where a real is aligned to 8 and a pointer is 4). So the
+ * check is a bound, not an equality: an ABI that pads more fails it, at compile time.
+ * The lower bound (the non-real members without padding) keeps the count of reals
+ * exact where nothing pads (Cortex-M4F float: it is an equality there). */
+#define SOLVE_NONREAL_BYTES \
+    (4u * sizeof(void *) + sizeof(size_t) + sizeof(flowcal_weighting) + sizeof(uint32_t))
+#define SOLVE_REAL_BYTES \
+    (FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) + sizeof(flowcal_options))
+typedef char flowcal_scratch_size_check
+    [(sizeof(solve_ws) + sizeof(flowcal_scratch) <=
+          SOLVE_REAL_BYTES + FLOWCAL_WORKSPACE_STATE_WORDS * sizeof(void *) &&
+      sizeof(solve_ws) + sizeof(flowcal_scratch) >= SOLVE_REAL_BYTES + SOLVE_NONREAL_BYTES)
+         ? 1
+         : -1];
 
 /* What the workspace is aligned to: the largest size among the types in solve_ws (a
  * real, a pointer, size_t; the enums, ints and uint32_t of the options and the counts

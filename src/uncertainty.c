@@ -173,7 +173,8 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
 
 int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *use,
                             const flowcal_norm *Tc, flowcal_real kappa, flowcal_model model,
-                            const flowcal_key *key, const flowcal_real H[NP * NP],
+                            const flowcal_key *key, const flowcal_real D[9 * NP],
+                            const flowcal_real H[NP * NP],
                             const flowcal_real g[NP], flowcal_real cov[NP * NP],
                             flowcal_jk_ws *ws)
 {
@@ -190,8 +191,7 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
     p.lo[0] = 0;
     p.lo[1] = 0;
     flowcal_key_to_cw(key, &p.cw);
-    flowcal_refine_derivative(key, model, ws->D);
-    p.D = ws->D;
+    p.D = D;
     /* the box of the samples in use */
     for (i = 0; i < n; i++) {
         flowcal_real m[2], md[2];
