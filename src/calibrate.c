@@ -89,32 +89,42 @@ static flowcal_status formulas(const flowcal_cw *p, flowcal_real tol, int check,
 flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
                                          flowcal_key *key)
 {
-    flowcal_cw p = *cw, q;
-    flowcal_key first;
+    flowcal_calib_ws ws;
+    return flowcal_calibrate_reduced_ws(cw, tol, key, &ws);
+}
+
+flowcal_status flowcal_calibrate_reduced_ws(const flowcal_cw *cw, flowcal_real tol,
+                                            flowcal_key *key, flowcal_calib_ws *ws)
+{
+    flowcal_cw *p = &ws->p, *q = &ws->q;
+    flowcal_real *H = ws->H;
     flowcal_status st;
     flowcal_real k;
-    if (!flowcal_cw_normalize(&p)) {
+    int i;
+    *p = *cw;
+    if (!flowcal_cw_normalize(p)) {
         return FLOWCAL_ERR_NO_TRANSLATION;
     }
     /* The tests of §5 compare the parts of w = (-f v1, -f v2, v3) (eq. 11), whose sizes
      * depend on the unit of image length through f. So: a first pass for f, then the
      * tested pass in image units of f (m'' = m / f, where f'' = 1 and w ~ v), where
      * the tests are about the motion and not about pixels. */
-    st = formulas(&p, tol, 0, &first);
+    st = formulas(p, tol, 0, &ws->first);
     if (st != FLOWCAL_OK) {
-        return formulas(&p, tol, 1, key); /* name the failed condition */
+        return formulas(p, tol, 1, key); /* name the failed condition */
     }
-    k = first.f;
-    {
-        flowcal_real H[9] = {0, 0, 0, 0, 0, 0, 0, 0, 1};
-        H[0] = k;
-        H[4] = k;
-        flowcal_cw_transform(&p, H, FLOWCAL_R(1), &q);
+    k = ws->first.f;
+    for (i = 0; i < 9; i++) {
+        H[i] = 0;
     }
-    if (!flowcal_cw_normalize(&q)) {
+    H[0] = k;
+    H[4] = k;
+    H[8] = 1;
+    flowcal_cw_transform(p, H, FLOWCAL_R(1), q);
+    if (!flowcal_cw_normalize(q)) {
         return FLOWCAL_ERR_NO_TRANSLATION;
     }
-    st = formulas(&q, tol, 1, key);
+    st = formulas(q, tol, 1, key);
     if (st == FLOWCAL_OK) {
         /* back to the caller's image units; omega and v do not depend on them */
         key->f *= k;

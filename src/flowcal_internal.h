@@ -299,9 +299,44 @@ typedef struct flowcal_refine_ws {
     flowcal_jk_ws jk;
 } flowcal_refine_ws;
 
-/* The whole region: the stages of flowcal_solve() that run one after another. */
+/* flowcal_calibrate_reduced_ws() (calibrate.c): the normalised pair, the pair in
+ * units of the first pass's f, that pass's key, the change of units. */
+typedef struct flowcal_calib_ws {
+    flowcal_cw p, q;
+    flowcal_key first;
+    flowcal_real H[9];
+} flowcal_calib_ws;
+
+/* flowcal_known_focal_seed() (refine.c): the key being built, the pairs of the three
+ * unit rotations, the normalised pair, lambda v and the 3 x 3 normal equations. */
+typedef struct flowcal_kseed_ws {
+    flowcal_key k;
+    flowcal_cw basis[3], pn;
+    flowcal_real lv[3], N[9], b[3];
+} flowcal_kseed_ws;
+
+/* flowcal_focal_grid_seed() (refine.c): one grid point's key and pair. */
+typedef struct flowcal_grid_ws {
+    flowcal_key k;
+    flowcal_cw p;
+    flowcal_kseed_ws known;
+} flowcal_grid_ws;
+
+/* solve.c's seed_key(): the principal-point shift, the pair there, the calibration
+ * frame, and the seeds it calls. */
+typedef struct flowcal_seed_ws {
+    flowcal_real Hc[9];
+    flowcal_cw cal;
+    flowcal_norm Tc;
+    flowcal_calib_ws calib;
+    flowcal_grid_ws grid;
+} flowcal_seed_ws;
+
+/* The whole region: the stages of flowcal_solve() that run one after another (the
+ * seed runs between the fits and the refinement). */
 typedef union flowcal_scratch {
     flowcal_est_ws est;
+    flowcal_seed_ws seed;
     flowcal_refine_ws refine;
 } flowcal_scratch;
 
@@ -424,6 +459,10 @@ flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
  * (flowcal_key: at the top of this header.) */
 flowcal_status flowcal_calibrate_reduced(const flowcal_cw *cw, flowcal_real tol,
                                          flowcal_key *key);
+/* The same with its arrays in ws (the pipeline's; flowcal_calibrate_reduced() holds
+ * them on its stack, for flowcal_calibrate()). */
+flowcal_status flowcal_calibrate_reduced_ws(const flowcal_cw *cw, flowcal_real tol,
+                                            flowcal_key *key, flowcal_calib_ws *ws);
 /* Paper frame -> OpenCV frame: x_cv = diag(-1, -1, 1) x_paper (docs/method.md). */
 void flowcal_key_to_calibration(const flowcal_key *key, flowcal_calibration *calib);
 
@@ -502,7 +541,8 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
  * known, by least squares on eq. (10) with fdot = 0; v3 >= 0. NO_TRANSLATION when W
  * is below tol relative to the pair (as the closed form's test). */
 flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw, flowcal_real f,
-                                        flowcal_real tol, flowcal_key *key);
+                                        flowcal_real tol, flowcal_key *key,
+                                        flowcal_kseed_ws *ws);
 
 /* The seed when the closed form finds f^2 <= 0 (noisy flow, f poorly fixed): the best
  * calibrated-case seed over a grid of focal lengths, by the sum of squared Sampson
@@ -510,6 +550,6 @@ flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw, flowcal_real f,
 flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const uint8_t *use,
                                        const flowcal_norm *Tc, flowcal_real kappa2,
                                        const flowcal_cw *cw, flowcal_real tol,
-                                       flowcal_key *key);
+                                       flowcal_key *key, flowcal_grid_ws *ws);
 
 #endif /* FLOWCAL_INTERNAL_H */

@@ -91,7 +91,8 @@ void flowcal_cw_from_mat(const flowcal_real C[9], const flowcal_real W[9],
     cw->w[2] = h * (W[3] - W[1]);
 }
 
-/* out = H^T A H for 3x3 row-major matrices. */
+/* out = H^T A H for 3x3 row-major matrices; out may be A (A is read into A H first),
+ * not H. */
 static void congruence(const flowcal_real A[9], const flowcal_real H[9],
                        flowcal_real out[9])
 {
@@ -120,13 +121,14 @@ static void congruence(const flowcal_real A[9], const flowcal_real H[9],
 void flowcal_cw_transform(const flowcal_cw *cw, const flowcal_real H[9],
                           flowcal_real wscale, flowcal_cw *out)
 {
-    flowcal_real C[9], W[9], C2[9], W2[9];
+    /* in place, two matrices rather than four (issue 13's stack) */
+    flowcal_real C[9], W[9];
     int i;
     flowcal_cw_to_mat(cw, C, W);
-    congruence(C, H, C2);
-    congruence(W, H, W2);
+    congruence(C, H, C);
+    congruence(W, H, W);
     for (i = 0; i < 9; i++) {
-        W2[i] *= wscale;
+        W[i] *= wscale;
     }
-    flowcal_cw_from_mat(C2, W2, out);
+    flowcal_cw_from_mat(C, W, out);
 }

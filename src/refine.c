@@ -682,21 +682,29 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
 }
 
 flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw_in, flowcal_real f,
-                                        flowcal_real tol, flowcal_key *key)
+                                        flowcal_real tol, flowcal_key *key,
+                                        flowcal_kseed_ws *ws)
 {
     /* w = lambda (-f v1, -f v2, v3) gives lambda v; with it, C is linear in omega
      * (flowcal_key_to_cw with fdot = 0), so omega follows by least squares over the six
-     * entries of C, weighted as in |e| (off-diagonal entries count twice). */
-    flowcal_key k;
-    flowcal_cw basis[3];
-    flowcal_real lv[3], N[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, b[3] = {0, 0, 0}, nv, det;
+     * entries of C, weighted as in |e| (off-diagonal entries count twice). The arrays
+     * are the workspace's (issue 13). */
+    flowcal_key *kp = &ws->k;
+    flowcal_cw *basis = ws->basis, *pn = &ws->pn;
+    flowcal_real *lv = ws->lv, *N = ws->N, *b = ws->b, nv, det;
     static const flowcal_real wgt[6] = {1, 2, 2, 1, 2, 1};
     int i, j, q;
-    flowcal_cw pn = *cw_in;
-    const flowcal_cw *cw = &pn;
+    const flowcal_cw *cw = pn;
+    *pn = *cw_in;
+    for (i = 0; i < 9; i++) {
+        N[i] = 0;
+    }
+    for (i = 0; i < 3; i++) {
+        b[i] = 0;
+    }
     /* ||W||^2 = 2|w|^2 of the normalised pair is 0 for v = 0 (eq. 11), as in §5 */
-    if (!flowcal_cw_normalize(&pn) ||
-        !(FLOWCAL_R(2) * (pn.w[0] * pn.w[0] + pn.w[1] * pn.w[1] + pn.w[2] * pn.w[2]) >
+    if (!flowcal_cw_normalize(pn) ||
+        !(FLOWCAL_R(2) * (pn->w[0] * pn->w[0] + pn->w[1] * pn->w[1] + pn->w[2] * pn->w[2]) >
           tol * tol)) {
         return FLOWCAL_ERR_NO_TRANSLATION;
     }
@@ -707,16 +715,16 @@ flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw_in, flowcal_real f,
     if (!(nv > 0) || !FLOWCAL_ISFINITE(nv)) {
         return FLOWCAL_ERR_NO_TRANSLATION;
     }
-    k.f = f;
-    k.fdot = 0;
+    kp->f = f;
+    kp->fdot = 0;
     for (i = 0; i < 3; i++) {
-        k.v[i] = lv[i];
+        kp->v[i] = lv[i];
     }
     for (j = 0; j < 3; j++) {
         for (i = 0; i < 3; i++) {
-            k.omega[i] = (i == j) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+            kp->omega[i] = (i == j) ? FLOWCAL_R(1) : FLOWCAL_R(0);
         }
-        flowcal_key_to_cw(&k, &basis[j]);
+        flowcal_key_to_cw(kp, &basis[j]);
     }
     for (q = 0; q < 6; q++) {
         for (i = 0; i < 3; i++) {
@@ -732,26 +740,26 @@ flowcal_status flowcal_known_focal_seed(const flowcal_cw *cw_in, flowcal_real f,
     if (!(FLOWCAL_FABS(det) > 0) || !FLOWCAL_ISFINITE(det)) {
         return FLOWCAL_ERR_NO_TRANSLATION;
     }
-    k.omega[0] = (b[0] * (N[4] * N[8] - N[5] * N[7]) - N[1] * (b[1] * N[8] - N[5] * b[2]) +
+    kp->omega[0] = (b[0] * (N[4] * N[8] - N[5] * N[7]) - N[1] * (b[1] * N[8] - N[5] * b[2]) +
                   N[2] * (b[1] * N[7] - N[4] * b[2])) / det;
-    k.omega[1] = (N[0] * (b[1] * N[8] - N[5] * b[2]) - b[0] * (N[3] * N[8] - N[5] * N[6]) +
+    kp->omega[1] = (N[0] * (b[1] * N[8] - N[5] * b[2]) - b[0] * (N[3] * N[8] - N[5] * N[6]) +
                   N[2] * (N[3] * b[2] - b[1] * N[6])) / det;
-    k.omega[2] = (N[0] * (N[4] * b[2] - b[1] * N[7]) - N[1] * (N[3] * b[2] - b[1] * N[6]) +
+    kp->omega[2] = (N[0] * (N[4] * b[2] - b[1] * N[7]) - N[1] * (N[3] * b[2] - b[1] * N[6]) +
                   b[0] * (N[3] * N[7] - N[4] * N[6])) / det;
     if (lv[2] < 0) {
         nv = -nv; /* v3 >= 0 until the depths decide (§6), as the closed form */
     }
     for (i = 0; i < 3; i++) {
-        k.v[i] = lv[i] / nv;
+        kp->v[i] = lv[i] / nv;
     }
-    *key = k;
+    *key = *kp;
     return FLOWCAL_OK;
 }
 
 flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const uint8_t *use,
                                        const flowcal_norm *Tc, flowcal_real kappa2,
                                        const flowcal_cw *cw, flowcal_real tol,
-                                       flowcal_key *key)
+                                       flowcal_key *key, flowcal_grid_ws *ws)
 {
     /* 25 focal lengths a third of an octave apart, 0.25 to 64 in the calibration
      * frame (mean image radius about 1.4 there): fields of view from about 160 to
@@ -762,27 +770,27 @@ flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const
     flowcal_status st = FLOWCAL_ERR_NO_REAL_FOCAL;
     int g;
     for (g = 0; g < 25; g++) {
-        flowcal_key k;
-        flowcal_cw p;
+        flowcal_key *k = &ws->k;
+        flowcal_cw *p = &ws->p;
         flowcal_real cost = 0, fg = f;
         size_t i;
         f *= step;
-        if (flowcal_known_focal_seed(cw, fg, tol, &k) != FLOWCAL_OK) {
+        if (flowcal_known_focal_seed(cw, fg, tol, k, &ws->known) != FLOWCAL_OK) {
             return FLOWCAL_ERR_NO_TRANSLATION; /* W = 0: the same for every f */
         }
-        flowcal_key_to_cw(&k, &p);
+        flowcal_key_to_cw(k, p);
         for (i = 0; i < n; i++) {
             flowcal_real m[2], md[2], d2;
             if (use != NULL && (use[i] & 1u) == 0) {
                 continue;
             }
             flowcal_normalize_point(Tc, &flow[i], m, md);
-            d2 = flowcal_distance2(&p, FLOWCAL_W_SAMPSON, kappa2, m, md);
+            d2 = flowcal_distance2(p, FLOWCAL_W_SAMPSON, kappa2, m, md);
             cost += (d2 < FLOWCAL_REAL_MAX) ? d2 : FLOWCAL_R(0);
         }
         if (cost < best) {
             best = cost;
-            *key = k;
+            *key = *k;
             st = FLOWCAL_OK;
         }
     }

@@ -235,29 +235,34 @@ static void calib_frame(const flowcal_norm *T, const flowcal_options *opt,
 }
 
 /* The seed of the refinement from a pair in normalised coordinates: the closed form
- * of §5 in the calibration frame, or for a known f the calibrated-case least squares. */
+ * of §5 in the calibration frame, or for a known f the calibrated-case least squares.
+ * ws: the arrays (the stages' region, free between the fits and the refinement). */
 static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
                                const flowcal_norm *T, const flowcal_flow *flow, size_t n,
-                               const uint8_t *use, flowcal_key *key)
+                               const uint8_t *use, flowcal_key *key, flowcal_seed_ws *ws)
 {
-    flowcal_real Hc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-    flowcal_cw cal;
+    flowcal_real *Hc = ws->Hc;
     flowcal_status st;
+    int i;
+    for (i = 0; i < 9; i++) {
+        Hc[i] = (i % 4 == 0) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+    }
     Hc[2] = T->s * (opt->cx - T->mx);
     Hc[5] = T->s * (opt->cy - T->my);
-    flowcal_cw_transform(cw, Hc, FLOWCAL_R(1), &cal);
+    flowcal_cw_transform(cw, Hc, FLOWCAL_R(1), &ws->cal);
     if (opt->model == FLOWCAL_MODEL_KNOWN_FOCAL) {
-        return flowcal_known_focal_seed(&cal, opt->focal * T->s, opt->degeneracy_tol, key);
+        return flowcal_known_focal_seed(&ws->cal, opt->focal * T->s, opt->degeneracy_tol, key,
+                                        &ws->grid.known);
     }
-    st = flowcal_calibrate_reduced(&cal, opt->degeneracy_tol, key);
+    st = flowcal_calibrate_reduced_ws(&ws->cal, opt->degeneracy_tol, key, &ws->calib);
     if (st == FLOWCAL_ERR_NO_REAL_FOCAL && opt->refine) {
         /* f^2 <= 0 is noise more often than geometry (the peers answer 48-94% of
          * these scenes to 50%): seed from a grid of f, and let the refinement and
          * its f_sigma decide. The other conditions of §5 are geometry, and stand. */
-        flowcal_norm Tc;
         flowcal_real ks2;
-        calib_frame(T, opt, &Tc, &ks2);
-        st = flowcal_focal_grid_seed(flow, n, use, &Tc, ks2, &cal, opt->degeneracy_tol, key);
+        calib_frame(T, opt, &ws->Tc, &ks2);
+        st = flowcal_focal_grid_seed(flow, n, use, &ws->Tc, ks2, &ws->cal, opt->degeneracy_tol,
+                                     key, &ws->grid);
     }
     return st;
 }
@@ -520,7 +525,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         st = flowcal_fit(cx, mask, fit_steps(opt), &w->cw, &iterations);
     }
     if (st == FLOWCAL_OK) {
-        st = seed_key(&w->cw, opt, &cx->T, flow, n, mask, &w->key);
+        st = seed_key(&w->cw, opt, &cx->T, flow, n, mask, &w->key, &cx->ws->seed);
     }
     if (robust_ok && opt->refine && opt->robust) {
         /* Two starts of the Tukey refinement, the lower cost wins: the robust fit's
@@ -540,7 +545,8 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                     FLOWCAL_OK;
         }
         have2 = flowcal_fit(cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
-                seed_key(&w->all, opt, &cx->T, flow, n, NULL, &w->k2) == FLOWCAL_OK;
+                seed_key(&w->all, opt, &cx->T, flow, n, NULL, &w->k2, &cx->ws->seed) ==
+                    FLOWCAL_OK;
         if (have2 && !(c2 > 0)) {
             flowcal_key_to_cw(&w->k2, &w->kc);
             sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
