@@ -244,6 +244,10 @@ typedef struct flowcal_fit_ws {
         } eig;
         flowcal_real L[81];
     } u;
+    flowcal_real e[9];                  /* the eigenvector being finished or iterated */
+    flowcal_real m[2], md[2], row[9];   /* one sample and its design row (the polish) */
+    flowcal_cw prev, next;              /* flowcal_fit(): the last weights, the new fit */
+    flowcal_real e0[9], e1[9];          /* and both as vectors */
 } flowcal_fit_ws;
 
 /* flowcal_seven_point_ws() (seven_point.c): the Householder QR of the sample's 9 x 7
@@ -253,10 +257,13 @@ typedef struct flowcal_seven_ws {
     flowcal_real n1[9], n2[9], ep[9], em[9];
 } flowcal_seven_ws;
 
-/* flowcal_lmeds() (lmeds.c): one sample's design rows and its candidates. */
+/* flowcal_lmeds() (lmeds.c): one sample's design rows and its candidates, one point
+ * of it, and local_opt()'s candidate. */
 typedef struct flowcal_lmeds_ws {
     flowcal_real rows[63];
     flowcal_cw cand[3];
+    flowcal_real pm[2], pd[2];
+    flowcal_cw lo;
     flowcal_seven_ws seven;
 } flowcal_lmeds_ws;
 

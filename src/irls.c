@@ -17,13 +17,16 @@
 static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
                    const flowcal_norm *T, const flowcal_cw *weights, flowcal_weighting wt,
                    flowcal_real kappa2, flowcal_real c2, const flowcal_real eval[9],
-                   const flowcal_real evec[81], flowcal_real e[9])
+                   const flowcal_real evec[81], flowcal_real e[9], flowcal_fit_ws *ws)
 {
+    /* the sample and its row in the workspace (they go through memory to the calls
+     * anyway); the sums g stay local, where they need not be */
     flowcal_real g[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, norm2 = 0, k;
+    flowcal_real *m = ws->m, *md = ws->md, *u = ws->row;
     size_t i;
     int j, q;
     for (i = 0; i < n; i++) {
-        flowcal_real m[2], md[2], u[9], r = 0, wgt;
+        flowcal_real r = 0, wgt;
         if (use != NULL && (use[i] & 1u) == 0) {
             continue;
         }
@@ -66,15 +69,16 @@ static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
 static flowcal_status finish(const flowcal_flow *flow, size_t n, const uint8_t *use,
                              const flowcal_norm *T, const flowcal_cw *weights,
                              flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
-                             int polish, const flowcal_fit_ws *ws, flowcal_cw *out)
+                             int polish, flowcal_fit_ws *ws, flowcal_cw *out)
 {
-    flowcal_real e[9];
+    flowcal_real *e = ws->e;
     int j;
     for (j = 0; j < 9; j++) {
         e[j] = ws->u.eig.evec[j];
     }
     if (polish) {
-        refine(flow, n, use, T, weights, wt, kappa2, c2, ws->u.eig.eval, ws->u.eig.evec, e);
+        refine(flow, n, use, T, weights, wt, kappa2, c2, ws->u.eig.eval, ws->u.eig.evec, e,
+               ws);
     }
     flowcal_cw_from_vec(e, out);
     return flowcal_enforce(out);
@@ -176,7 +180,7 @@ flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
                                      flowcal_real c2, const flowcal_cw *start, flowcal_cw *cw)
 {
     flowcal_fit_ws *ws = &cx->ws->est.fit;
-    flowcal_real *M = ws->M, e[9];
+    flowcal_real *M = ws->M, *e = ws->e;
     if (flowcal_normal_matrix(cx->flow, cx->n, use, &cx->T, start, cx->wt, cx->kappa2, c2,
                               M) <
         FLOWCAL_MIN_POINTS) {
@@ -217,28 +221,29 @@ flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t m
      * so the steps go unpolished and the last one is polished after the loop (at
      * n = 2000, 2 polishing passes of 8 where every step had one). */
     const int irls = opt->estimator != FLOWCAL_EST_J1;
-    flowcal_cw prev; /* the weights of the last step: J1's (none) until IRLS runs */
+    flowcal_cw *prev = &ws->prev; /* the weights of the last step: J1's (none) until IRLS */
+    flowcal_cw *next = &ws->next;
+    flowcal_real *e0 = ws->e0, *e1 = ws->e1;
     const flowcal_cw *pw = NULL;
     flowcal_weighting pwt = FLOWCAL_W_NONE;
     st = step(flow, n, use, T, NULL, FLOWCAL_W_NONE, kappa2, 0, tol, !irls, cw, eig_work, ws);
     if (st == FLOWCAL_OK && irls) {
         for (it = 1; it <= max_steps; it++) {
-            flowcal_real e0[9], e1[9], dot = 0;
-            flowcal_cw next;
+            flowcal_real dot = 0;
             int i;
-            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, 0, &next, eig_work, ws);
+            st = step(flow, n, use, T, cw, wt, kappa2, 0, tol, 0, next, eig_work, ws);
             if (st != FLOWCAL_OK) {
                 break;
             }
-            prev = *cw;
-            pw = &prev;
+            *prev = *cw;
+            pw = prev;
             pwt = wt;
             flowcal_cw_to_vec(cw, e0);
-            flowcal_cw_to_vec(&next, e1);
+            flowcal_cw_to_vec(next, e1);
             for (i = 0; i < 9; i++) {
                 dot += e0[i] * e1[i];
             }
-            *cw = next;
+            *cw = *next;
             /* Both unit vectors; the eigenvector's sign is arbitrary. */
             if (FLOWCAL_R(1) - FLOWCAL_FABS(dot) <= opt->tolerance) {
                 break;

@@ -102,10 +102,10 @@ static flowcal_status jacobi_in_place(flowcal_real A[81], flowcal_real eval[9],
     }
     /* Sort ascending (insertion sort over 9 indices). */
     {
-        int order[N], done[N];
+        unsigned char order[N], done[N]; /* indices 0..8 (bytes: issue 13's stack) */
         flowcal_real row[N];
         for (i = 0; i < N; i++) {
-            order[i] = i;
+            order[i] = (unsigned char)i;
         }
         for (i = 1; i < N; i++) {
             int key = order[i];
@@ -114,7 +114,7 @@ static flowcal_status jacobi_in_place(flowcal_real A[81], flowcal_real eval[9],
                 order[j + 1] = order[j];
                 j--;
             }
-            order[j + 1] = key;
+            order[j + 1] = (unsigned char)key;
         }
         for (i = 0; i < N; i++) {
             eval[i] = a[order[i]][order[i]];

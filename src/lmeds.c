@@ -207,7 +207,7 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
             break;
         }
         for (r = 0; r <= LO_SUBSETS; r++) {
-            flowcal_cw cand;
+            flowcal_cw *cand = &cx->ws->est.lmeds.lo; /* the workspace's (issue 13) */
             flowcal_real med;
             for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
                 /* subset r = 0 is the whole band, r = 1 its inner half; the others
@@ -217,13 +217,13 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
                                                    (r == 0 || below(state, nb) < LO_SIZE)));
                 mask[i] = (uint8_t)((mask[i] & 6u) | in);
             }
-            if (flowcal_fit_step_warm(cx, mask, FLOWCAL_R(0), best, &cand) != FLOWCAL_OK) {
+            if (flowcal_fit_step_warm(cx, mask, FLOWCAL_R(0), best, cand) != FLOWCAL_OK) {
                 continue;
             }
-            med = score(cx, &cand, count, stride, half, *best_med, scratch);
+            med = score(cx, cand, count, stride, half, *best_med, scratch);
             if (med < *best_med) {
                 *best_med = med;
-                *best = cand;
+                *best = *cand;
                 *raw = 0;
                 improved = 1;
             }
@@ -276,7 +276,7 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
         int nc, c;
         flowcal_sample7(&state, count, idx);
         for (c = 0; c < 7; c++) {
-            flowcal_real pm[2], pd[2];
+            flowcal_real *pm = ws->pm, *pd = ws->pd;
             /* sample idx of the walk: (idx step) mod n */
             size_t j = sub ? (size_t)(((uint64_t)idx[c] * (uint64_t)step) % (uint64_t)n)
                            : (size_t)idx[c];
