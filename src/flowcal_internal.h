@@ -280,6 +280,9 @@ typedef struct flowcal_jk_ws {
     flowcal_real mean[7], m2[7 * 7];    /* Welford's running mean and outer products */
     flowcal_real Hb[7 * 7], L[7 * 7];   /* one cell: H - H_b and its factor */
     flowcal_real gb[7], x[7], dx[7], Hd[7];
+    flowcal_cw cw;                      /* the pair at the key */
+    flowcal_real lo[2], hi[2], span[2]; /* the samples' box */
+    flowcal_real m[2], md[2], gr[4], J[7]; /* one sample, its gradient and Jacobian */
 } flowcal_jk_ws;
 
 /* refine.c's parameter directions (param_derivative(), apply(), covariance()): the

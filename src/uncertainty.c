@@ -61,7 +61,8 @@ static int cell_of(const flowcal_real m[2], const flowcal_real lo[2],
     return c[0] * grid + c[1];
 }
 
-/* What the samples in use share: the pair and D at the key, the frame, the box. */
+/* What the samples in use share: the pair and D at the key, the frame, the box (the
+ * arrays in the workspace: issue 13's stack). */
 typedef struct jk_data {
     const flowcal_flow *flow;
     size_t n;
@@ -69,9 +70,9 @@ typedef struct jk_data {
     const flowcal_norm *Tc;
     flowcal_real kappa;
     flowcal_model model;
-    flowcal_cw cw;
+    const flowcal_cw *cw;
     const flowcal_real *D;
-    flowcal_real lo[2], span[2];
+    const flowcal_real *lo, *span;
 } jk_data;
 
 /* The jackknife over a grid x grid partition of the box: the covariance cov (as
@@ -102,7 +103,7 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             gb[j] = 0;
         }
         for (i = 0; i < p->n; i++) {
-            flowcal_real m[2], md[2], r, gr[4], gg, sq, d, J[NP];
+            flowcal_real *m = ws->m, *md = ws->md, *gr = ws->gr, *J = ws->J, r, gg, sq, d;
             if (p->use != NULL && (p->use[i] & 1u) == 0) {
                 continue;
             }
@@ -110,7 +111,7 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             if (cell_of(m, p->lo, p->span, grid) != b) {
                 continue;
             }
-            flowcal_residual_grad(&p->cw, p->kappa, m, md, &r, gr);
+            flowcal_residual_grad(p->cw, p->kappa, m, md, &r, gr);
             gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
             if (!(gg > 0)) {
                 continue; /* not in H either */
@@ -179,7 +180,7 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
                             flowcal_jk_ws *ws)
 {
     jk_data p;
-    flowcal_real hi[2] = {0, 0}, *jk = ws->jk;
+    flowcal_real *hi = ws->hi, *lo = ws->lo, *span = ws->span, *jk = ws->jk;
     size_t i, used = 0;
     int a, j, first = 1, cells;
     p.flow = flow;
@@ -188,20 +189,25 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
     p.Tc = Tc;
     p.kappa = kappa;
     p.model = model;
-    p.lo[0] = 0;
-    p.lo[1] = 0;
-    flowcal_key_to_cw(key, &p.cw);
+    p.lo = lo;
+    p.span = span;
+    for (a = 0; a < 2; a++) {
+        lo[a] = 0;
+        hi[a] = 0;
+    }
+    flowcal_key_to_cw(key, &ws->cw);
+    p.cw = &ws->cw;
     p.D = D;
     /* the box of the samples in use */
     for (i = 0; i < n; i++) {
-        flowcal_real m[2], md[2];
+        flowcal_real *m = ws->m, *md = ws->md;
         if (use != NULL && (use[i] & 1u) == 0) {
             continue;
         }
         flowcal_normalize_point(Tc, &flow[i], m, md);
         for (a = 0; a < 2; a++) {
-            if (first || m[a] < p.lo[a]) {
-                p.lo[a] = m[a];
+            if (first || m[a] < lo[a]) {
+                lo[a] = m[a];
             }
             if (first || m[a] > hi[a]) {
                 hi[a] = m[a];
@@ -217,9 +223,9 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
         return 0;
     }
     for (a = 0; a < 2; a++) {
-        p.span[a] = hi[a] - p.lo[a];
-        if (!(p.span[a] > 0)) {
-            p.span[a] = FLOWCAL_R(1); /* all in one column (or row): one cell across */
+        span[a] = hi[a] - lo[a];
+        if (!(span[a] > 0)) {
+            span[a] = FLOWCAL_R(1); /* all in one column (or row): one cell across */
         }
     }
     cells = jackknife_grid(&p, GRID, H, g, jk, ws);
