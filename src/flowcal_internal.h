@@ -255,6 +255,7 @@ typedef struct flowcal_fit_ws {
 typedef struct flowcal_seven_ws {
     flowcal_real B[9][7], vj[7][9], beta[7];
     flowcal_real n1[9], n2[9], ep[9], em[9];
+    flowcal_real t[3], crit[3], e[9]; /* the cubic's roots, its critical points, a candidate */
 } flowcal_seven_ws;
 
 /* flowcal_lmeds() (lmeds.c): one sample's design rows and its candidates, one point

@@ -86,6 +86,18 @@ static inline int flowcal_isfinite_bits(const void *p, size_t size)
 #define FLOWCAL_ISFINITE(x) (flowcal_isfinite_bits(&(x), sizeof(x)))
 #endif /* FLOWCAL_ISFINITE */
 
+/* FLOWCAL_NOINLINE keeps a static function out of its one caller where inlining it
+ * would add its locals and saved registers to the caller's frame under every other
+ * call the caller makes (issue 13: the worst-case stack is a sum of frames along the
+ * deepest chain). A hint where the compiler has one; a port may predefine it. */
+#ifndef FLOWCAL_NOINLINE
+#if defined(__GNUC__)
+#define FLOWCAL_NOINLINE __attribute__((noinline))
+#else
+#define FLOWCAL_NOINLINE
+#endif
+#endif
+
 /* Compiler flags and FPU modes (README, "Compiler flags and FPU modes"):
  * - -ffast-math, -Ofast, -ffinite-math-only: built and tested, no diagnostic. Every
  *   check the contract rests on (inputs, options, the normalisation's scale and time

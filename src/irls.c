@@ -121,7 +121,9 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
  * not positive definite even so (a sample set that fixes nothing).
  */
 #define WARM_STEPS 2
-static int inverse_iteration(const flowcal_real M[81], flowcal_real e[9], flowcal_real L[81])
+/* not inlined: its registers would sit under flowcal_normal_matrix() in its caller */
+FLOWCAL_NOINLINE static int inverse_iteration(const flowcal_real M[81], flowcal_real e[9],
+                                              flowcal_real L[81])
 {
     flowcal_real tr = 0, ridge;
     int i, j, k, it;

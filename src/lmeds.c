@@ -237,12 +237,31 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
     }
 }
 
+/* One minimal sample of the walk's first count samples and its 0 to 3 candidates
+ * (ws->cand). Not inlined: its indices and the QR's registers would otherwise sit in
+ * flowcal_lmeds()'s frame under local_opt() and score() too (issue 13). */
+FLOWCAL_NOINLINE static int draw(const flowcal_ctx *cx, uint32_t *state, size_t count,
+                                 int sub, size_t step, flowcal_lmeds_ws *ws)
+{
+    uint32_t idx[7];
+    flowcal_real *rows = ws->rows;
+    int c;
+    flowcal_sample7(state, count, idx);
+    for (c = 0; c < 7; c++) {
+        flowcal_real *pm = ws->pm, *pd = ws->pd;
+        /* sample idx of the walk: (idx step) mod n */
+        size_t j = sub ? (size_t)(((uint64_t)idx[c] * (uint64_t)step) % (uint64_t)cx->n)
+                       : (size_t)idx[c];
+        flowcal_normalize_point(&cx->T, &cx->flow[j], pm, pd);
+        flowcal_design_row(pm, pd, &rows[9u * (size_t)c]);
+    }
+    return flowcal_seven_point_ws(rows, ws->cand, &ws->seven);
+}
+
 flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mask,
                              flowcal_lmeds_out *out)
 {
-    const flowcal_flow *flow = cx->flow;
     const size_t n = cx->n;
-    const flowcal_norm *T = &cx->T;
     const flowcal_options *opt = cx->opt;
     flowcal_lmeds_ws *ws = &cx->ws->est.lmeds;
     /* Rounding floor for sigma in normalised units (data are O(1) there): exact data
@@ -270,20 +289,8 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
         mask[i] = 0; /* local_opt() uses bits 0..2 of the samples it sees */
     }
     for (s = 0; s < m; s++) {
-        uint32_t idx[7];
-        flowcal_real *rows = ws->rows;
         flowcal_cw *cand = ws->cand;
-        int nc, c;
-        flowcal_sample7(&state, count, idx);
-        for (c = 0; c < 7; c++) {
-            flowcal_real *pm = ws->pm, *pd = ws->pd;
-            /* sample idx of the walk: (idx step) mod n */
-            size_t j = sub ? (size_t)(((uint64_t)idx[c] * (uint64_t)step) % (uint64_t)n)
-                           : (size_t)idx[c];
-            flowcal_normalize_point(T, &flow[j], pm, pd);
-            flowcal_design_row(pm, pd, &rows[9u * (size_t)c]);
-        }
-        nc = flowcal_seven_point_ws(rows, cand, &ws->seven);
+        int nc = draw(cx, &state, count, sub, step, ws), c;
         for (c = 0; c < nc; c++) {
             flowcal_real med = score(cx, &cand[c], count, stride, half, best, scratch);
             if (med < best) {

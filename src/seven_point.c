@@ -88,7 +88,7 @@ static int null_space(const flowcal_real rows[63], flowcal_real n1[9],
 int flowcal_seven_point(const flowcal_real rows[63], flowcal_cw out[3])
 {
     /* every entry is written before it is read; zeroed for cppcheck, which cannot see it */
-    flowcal_seven_ws ws = {{{0}}, {{0}}, {0}, {0}, {0}, {0}, {0}};
+    flowcal_seven_ws ws = {{{0}}, {{0}}, {0}, {0}, {0}, {0}, {0}, {0}, {0}, {0}};
     return flowcal_seven_point_ws(rows, out, &ws);
 }
 
@@ -96,7 +96,7 @@ int flowcal_seven_point_ws(const flowcal_real rows[63], flowcal_cw out[3],
                            flowcal_seven_ws *ws)
 {
     flowcal_real *n1 = ws->n1, *n2 = ws->n2, *ep = ws->ep, *em = ws->em;
-    flowcal_real f0, f3, fp, fm, a1, a2, t[3];
+    flowcal_real *t = ws->t, *e = ws->e, f0, f3, fp, fm, a1, a2;
     int i, k, nr, count = 0, flip;
     if (!null_space(rows, n1, n2, ws)) {
         return 0;
@@ -124,7 +124,7 @@ int flowcal_seven_point_ws(const flowcal_real rows[63], flowcal_cw out[3],
          * when the cubic nearly touches zero there (a spare candidate costs LMedS one
          * evaluation, a lost one can cost the sample). */
         flowcal_real a = flip ? f0 : f3, b = flip ? a1 : a2;
-        flowcal_real c = flip ? a2 : a1, d = flip ? f3 : f0, crit[3];
+        flowcal_real c = flip ? a2 : a1, d = flip ? f3 : f0, *crit = ws->crit;
         int nq = flowcal_cubic_roots(0, FLOWCAL_R(3) * a, FLOWCAL_R(2) * b, c, crit);
         for (k = 0; k < nq && nr < 3; k++) {
             flowcal_real x = crit[k], ax = FLOWCAL_FABS(x);
@@ -137,7 +137,6 @@ int flowcal_seven_point_ws(const flowcal_real rows[63], flowcal_cw out[3],
         }
     }
     for (k = 0; k < nr; k++) {
-        flowcal_real e[9];
         for (i = 0; i < 9; i++) {
             e[i] = flip ? t[k] * n1[i] + n2[i] : n1[i] + t[k] * n2[i];
         }
