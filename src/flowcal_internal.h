@@ -283,7 +283,7 @@ typedef struct flowcal_jk_ws {
     flowcal_real gb[7], x[7], dx[7], Hd[7];
     flowcal_cw cw;                      /* the pair at the key */
     flowcal_real lo[2], hi[2], span[2]; /* the samples' box */
-    flowcal_real m[2], md[2], gr[4], J[7]; /* one sample, its gradient and Jacobian */
+    flowcal_real m[2], md[2], gr[4];    /* one sample and its residual's gradient */
 } flowcal_jk_ws;
 
 /* refine.c's parameter directions (param_derivative(), apply(), covariance()): the

@@ -103,7 +103,9 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             gb[j] = 0;
         }
         for (i = 0; i < p->n; i++) {
-            flowcal_real *m = ws->m, *md = ws->md, *gr = ws->gr, *J = ws->J, r, gg, sq, d;
+            /* J stays local: the sums into Hb below would otherwise reload it after
+             * every store (measured +1% instructions per solve on the M4F) */
+            flowcal_real *m = ws->m, *md = ws->md, *gr = ws->gr, J[NP], r, gg, sq, d;
             if (p->use != NULL && (p->use[i] & 1u) == 0) {
                 continue;
             }
