@@ -326,10 +326,9 @@ typedef struct flowcal_kseed_ws {
     flowcal_real lv[3], N[9], b[3];
 } flowcal_kseed_ws;
 
-/* flowcal_focal_grid_seed() (refine.c): one grid point's key and pair. */
+/* flowcal_focal_grid_seed() (refine.c): one grid point's key. */
 typedef struct flowcal_grid_ws {
     flowcal_key k;
-    flowcal_cw p;
     flowcal_kseed_ws known;
 } flowcal_grid_ws;
 

@@ -770,8 +770,10 @@ flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const
     flowcal_status st = FLOWCAL_ERR_NO_REAL_FOCAL;
     int g;
     for (g = 0; g < 25; g++) {
+        /* the pair stays local: in the workspace the pass below reloaded it after
+         * every call of flowcal_normalize_point() */
         flowcal_key *k = &ws->k;
-        flowcal_cw *p = &ws->p;
+        flowcal_cw pl, *p = &pl;
         flowcal_real cost = 0, fg = f;
         size_t i;
         f *= step;
