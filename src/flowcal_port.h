@@ -21,7 +21,6 @@
 #endif
 #define FLOWCAL_FABS fabsf
 #define FLOWCAL_CBRT cbrtf
-#define FLOWCAL_COS cosf
 #define FLOWCAL_ACOS acosf
 #define FLOWCAL_LOG logf
 #define FLOWCAL_CEIL ceilf
@@ -33,7 +32,6 @@
 #endif
 #define FLOWCAL_FABS fabs
 #define FLOWCAL_CBRT cbrt
-#define FLOWCAL_COS cos
 #define FLOWCAL_ACOS acos
 #define FLOWCAL_LOG log
 #define FLOWCAL_CEIL ceil
@@ -87,6 +85,18 @@ static inline int flowcal_isfinite_bits(const void *p, size_t size)
 
 #define FLOWCAL_ISFINITE(x) (flowcal_isfinite_bits(&(x), sizeof(x)))
 #endif /* FLOWCAL_ISFINITE */
+
+/* FLOWCAL_NOINLINE keeps a static function out of its one caller where inlining it
+ * would add its locals and saved registers to the caller's frame under every other
+ * call the caller makes (issue 13: the worst-case stack is a sum of frames along the
+ * deepest chain). A hint where the compiler has one; a port may predefine it. */
+#ifndef FLOWCAL_NOINLINE
+#if defined(__GNUC__)
+#define FLOWCAL_NOINLINE __attribute__((noinline))
+#else
+#define FLOWCAL_NOINLINE
+#endif
+#endif
 
 /* Compiler flags and FPU modes (README, "Compiler flags and FPU modes"):
  * - -ffast-math, -Ofast, -ffinite-math-only: built and tested, no diagnostic. Every
