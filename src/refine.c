@@ -220,6 +220,21 @@ static void param_derivative(const flowcal_key *k, flowcal_model model, flowcal_
     }
 }
 
+/* Jp[0..rows-1] . (column c of D), written out (a loop is not unrolled at -O2:
+ * n = 1000 +9% instructions); rows is 5, 6 or 9. */
+static inline flowcal_real dot_rows(const flowcal_real Jp[9], const flowcal_real *c, int rows)
+{
+    flowcal_real s = Jp[0] * c[0] + Jp[1] * c[NP] + Jp[2] * c[2 * NP] + Jp[3] * c[3 * NP] +
+                     Jp[4] * c[4 * NP];
+    if (rows > 5) {
+        s += Jp[5] * c[5 * NP];
+    }
+    if (rows > 6) {
+        s = s + Jp[6] * c[6 * NP] + Jp[7] * c[7 * NP] + Jp[8] * c[8 * NP];
+    }
+    return s;
+}
+
 /* The derivative J over theta of one sample's distance d = r / |grad r|: over the
  * pair's nine numbers p = (c0..c5, w0..w2) it is Jp = (a - (d / |grad|) G^T grad) / |grad|
  * (a = dr/dp, G = dgrad/dp), then J = D^T Jp. gr, sq: the gradient and its norm. */
@@ -229,7 +244,6 @@ static void sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
 {
     flowcal_real Jp[9], inv = FLOWCAL_R(1) / sq, t = d * inv;
     flowcal_real g0 = t * gr[0], g1 = t * gr[1], g2 = t * kap * gr[2], g3 = t * kap * gr[3];
-    int a;
     Jp[0] = (m[0] * m[0] - FLOWCAL_R(2) * m[0] * g0) * inv;
     Jp[1] = (FLOWCAL_R(2) * (m[0] * m[1] - m[1] * g0 - m[0] * g1)) * inv;
     Jp[2] = (FLOWCAL_R(2) * (m[0] - g0)) * inv;
@@ -240,16 +254,19 @@ static void sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
     Jp[7] = (-md[0] + g2) * inv;
     Jp[8] = (md[0] * m[1] - md[1] * m[0] + md[1] * g0 - md[0] * g1 - m[1] * g2 + m[0] * g3) *
             inv;
-    /* J = D^T Jp, the nine products written out (as a loop over q, the compiler kept
-     * its count and a load of the running sum around each: 600 instructions a sample,
-     * x86 gcc -O2) */
-    for (a = 0; a < NP; a++) {
-        const flowcal_real *c = D + a;
-        const size_t r = NP; /* D's row stride */
-        J[a] = Jp[0] * c[0] + Jp[1] * c[r] + Jp[2] * c[2 * r] + Jp[3] * c[3 * r] +
-               Jp[4] * c[4 * r] + Jp[5] * c[5 * r] + Jp[6] * c[6 * r] + Jp[7] * c[7 * r] +
-               Jp[8] * c[8 * r];
-    }
+    /* J = D^T Jp, the products written out (as a loop over q, the compiler kept its
+     * count and a load of the running sum around each: 600 instructions a sample, x86
+     * gcc -O2), without those with D's structural zeros (key_to_dcw(): W moves only
+     * with f and the epipole; fdot only c2, c4; omega3 not c1, c5; f omega1, f omega2
+     * not W). Those entries are exact zeros, and adding x * 0 = 0 changes no sum, so
+     * J is the same to the bit: 46 products instead of 63. */
+    J[0] = dot_rows(Jp, D + 0, 9);
+    J[1] = Jp[2] * D[2 * NP + 1] + Jp[4] * D[4 * NP + 1];
+    J[2] = dot_rows(Jp, D + 2, 6);
+    J[3] = dot_rows(Jp, D + 3, 6);
+    J[4] = dot_rows(Jp, D + 4, 5);
+    J[5] = dot_rows(Jp, D + 5, 9);
+    J[6] = dot_rows(Jp, D + 6, 9);
 }
 
 /* H's upper triangle += w J J^T, written out: as a loop over b >= a the compiler kept a
