@@ -512,14 +512,15 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                               uint32_t *iterations, flowcal_refine_ws *ws);
 
 /* The pieces of refine.c that uncertainty.c shares (7 = the refinement's coordinates:
- * f, fdot, f omega1, f omega2, omega3 and two angles of the epipole): a sample's
- * Jacobian of its Sampson distance d from its residual gradient gr
- * (gg = |gr|^2); whether coordinate j is free; the Cholesky factor of the free block of
- * H + lambda diag(Hd) (0: not positive definite) and the solve with it. */
-void flowcal_refine_sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
-                                    const flowcal_real gr[4], flowcal_real sq,
-                                    flowcal_real d, flowcal_real kap,
-                                    const flowcal_real D[9 * 7], flowcal_real J[7]);
+ * f, fdot, f omega1, f omega2, omega3 and two angles of the epipole): one sample's
+ * Gauss-Newton sums, H's upper triangle += J J^T and g += J d, with J the Jacobian of
+ * its Sampson distance d from its residual gradient gr (sq = |gr|); whether coordinate
+ * j is free; the Cholesky factor of the free block of H + lambda diag(Hd) (0: not
+ * positive definite) and the solve with it. */
+void flowcal_refine_sample_sums(const flowcal_real m[2], const flowcal_real md[2],
+                                const flowcal_real gr[4], flowcal_real sq, flowcal_real d,
+                                flowcal_real kap, const flowcal_real D[9 * 7],
+                                flowcal_real H[7 * 7], flowcal_real g[7]);
 int flowcal_refine_is_free(flowcal_model model, int j);
 int flowcal_refine_cholesky(const flowcal_real H[7 * 7], const flowcal_real Hd[7],
                             flowcal_model model, flowcal_real lambda, flowcal_real L[7 * 7]);

@@ -821,12 +821,20 @@ flowcal_status flowcal_focal_grid_seed(const flowcal_flow *flow, size_t n, const
 
 /* For uncertainty.c, which differentiates the samples cell by cell as evaluate() does
  * them all: the same derivatives and the same factorisation, not copies of them. */
-void flowcal_refine_sample_jacobian(const flowcal_real m[2], const flowcal_real md[2],
-                                    const flowcal_real gr[4], flowcal_real sq,
-                                    flowcal_real d, flowcal_real kap,
-                                    const flowcal_real D[9 * NP], flowcal_real J[NP])
+void flowcal_refine_sample_sums(const flowcal_real m[2], const flowcal_real md[2],
+                                const flowcal_real gr[4], flowcal_real sq, flowcal_real d,
+                                flowcal_real kap, const flowcal_real D[9 * NP],
+                                flowcal_real H[NP * NP], flowcal_real g[NP])
 {
+    /* J stays local: the sums into H would otherwise reload it after every store
+     * (measured +1% instructions per solve on the M4F with it in the workspace) */
+    flowcal_real J[NP];
+    int a;
     sample_jacobian(m, md, gr, sq, d, kap, D, J);
+    for (a = 0; a < NP; a++) {
+        g[a] += J[a] * d;
+    }
+    accumulate(H, J, FLOWCAL_R(1));
 }
 
 int flowcal_refine_is_free(flowcal_model model, int j)

@@ -103,9 +103,7 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             gb[j] = 0;
         }
         for (i = 0; i < p->n; i++) {
-            /* J stays local: the sums into Hb below would otherwise reload it after
-             * every store (measured +1% instructions per solve on the M4F) */
-            flowcal_real *m = ws->m, *md = ws->md, *gr = ws->gr, J[NP], r, gg, sq, d;
+            flowcal_real *m = ws->m, *md = ws->md, *gr = ws->gr, r, gg, sq, d;
             if (p->use != NULL && (p->use[i] & 1u) == 0) {
                 continue;
             }
@@ -120,14 +118,8 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             }
             sq = FLOWCAL_SQRT(gg);
             d = r / sq;
-            flowcal_refine_sample_jacobian(m, md, gr, sq, d, p->kappa, p->D, J);
+            flowcal_refine_sample_sums(m, md, gr, sq, d, p->kappa, p->D, Hb, gb);
             members++;
-            for (a = 0; a < NP; a++) {
-                gb[a] += J[a] * d;
-                for (j = a; j < NP; j++) {
-                    Hb[a * NP + j] += J[a] * J[j];
-                }
-            }
         }
         if (members == 0) {
             continue;
