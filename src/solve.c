@@ -546,14 +546,19 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                     FLOWCAL_OK;
         }
         if (have1) {
-            /* The plain start is a least-squares fit to every sample: with more than
-             * a tenth of them beyond the first start's Tukey cutoff (gross outliers)
-             * it is theirs, and never won (realbench: it wins only where 96.5% or
-             * more are within the cutoff; the bench's 25% outliers: 5 probe
-             * iterations, its fit and often the focal grid, for nothing). */
+            /* The plain start is a least-squares fit to every sample. With more than
+             * a fifth of them beyond the first start's Tukey cutoff while that start
+             * still holds more than half (LMedS's premise) the data have gross
+             * outliers, and the plain start is theirs: it never won there (the
+             * bench's 25% outliers: its fit, often the focal grid and 5 LM
+             * iterations, for nothing). It runs otherwise, also when the first start
+             * holds under half: then that start has lost its basin, and on realbench
+             * (--fixed-focal) the plain one rescued it at 4-22% within the cutoff;
+             * its other wins there were all at 84% or more (NOTES-DEV decision 42). */
+            size_t kept;
             flowcal_key_to_cw(&w->key, &w->kc);
-            plain = n - flowcal_classify(flow, n, &w->Tc, &w->kc, ks2, c2, scratch, NULL) <=
-                    n / 10u;
+            kept = flowcal_classify(flow, n, &w->Tc, &w->kc, ks2, c2, scratch, NULL);
+            plain = n - kept <= n / 5u || kept < n / 2u;
         }
         have2 = plain && flowcal_fit(cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
                 seed_key(&w->all, opt, &cx->T, flow, n, NULL, &w->k2, &cx->ws->seed) ==
