@@ -491,25 +491,47 @@ flowcal_real flowcal_default_tol(void);
  * origin (not normalised: any scale of the pair gives the same distances). */
 void flowcal_key_to_cw(const flowcal_key *key, flowcal_cw *cw);
 
+/* One refinement's problem and its counts (flowcal_refine()), in one struct rather
+ * than a dozen arguments: its caller keeps it in the workspace (solve.c's solve_ws),
+ * so neither the outgoing arguments nor the counters passed by address sit in
+ * flowcal_solve()'s frame, nor a copy in flowcal_refine()'s, under every stage
+ * (issue 13). Inputs: the samples, the mask of those in use (bit 0; all when NULL),
+ * the frame, the square root of the noise ratio squared, Tukey's c^2 (0: least
+ * squares), the model, the tolerance, the step limit. Outputs: the final cost and the
+ * steps taken. newton, D and cw are flowcal_refine()'s own (evaluate()'s state). */
+typedef struct flowcal_refine_args {
+    const flowcal_flow *flow;
+    size_t n;
+    const uint8_t *use;
+    const flowcal_norm *Tc;
+    flowcal_real kappa, c2;
+    flowcal_model model;
+    int newton;       /* H with Tukey's rho'' rather than the IRLS weight (see evaluate()) */
+    flowcal_real *D;  /* the 9 x NP derivative of the pair at evaluate()'s k, in the workspace */
+    flowcal_cw *cw;   /* the pair at evaluate()'s k, in the workspace */
+    flowcal_real tol;
+    flowcal_real cost; /* out */
+    uint32_t max_iterations;
+    uint32_t iterations; /* out */
+} flowcal_refine_args;
+
 /*
- * Minimises the sum of rho(d_i) over the samples marked in use (all when NULL), d_i
- * the Sampson distance in the frame of Tc (points m'' = s (m - c), mdot'' = s tau
- * mdot; kappa2 the velocity/position noise ratio squared there), rho = d^2/2 when
- * c2 = 0 and Tukey's biweight with c^2 = c2 otherwise, over the parameters the model
- * leaves free, from *key. At most max_iterations steps; stops when a step lowers the
- * cost by less than tol relative. sd (may be NULL) gets the standard deviations of
- * f, fdot, omega[0..2] and the angle of v (radians), meaningful for c2 = 0: from the
- * block jackknife of uncertainty.c (s^2 H^-1, the Gauss-Newton normal equations and
- * the residual variance, when the samples fill too few cells), 0 for held parameters,
- * FLOWCAL_REAL_MAX for directions the data do not fix; and sd[6] that of f from s^2
- * H^-1 alone, the spread the noise would give. cost (may be NULL) gets the final sum
- * of rho. ws: the arrays, in the workspace.
+ * Minimises the sum of rho(d_i) over the samples marked in args->use (all when NULL), d_i
+ * the Sampson distance in the frame of args->Tc (points m'' = s (m - c), mdot'' = s tau
+ * mdot; args->kappa the square root of the velocity/position noise ratio squared
+ * there), rho = d^2/2 when
+ * args->c2 = 0 and Tukey's biweight with c^2 = args->c2 otherwise, over the parameters
+ * args->model leaves free, from *key. At most args->max_iterations steps; stops when a step
+ * lowers the cost by less than args->tol relative. sd (may be NULL) gets the standard
+ * deviations of f, fdot, omega[0..2] and the angle of v (radians), meaningful for
+ * c2 = 0: from the block jackknife of uncertainty.c (s^2 H^-1, the Gauss-Newton normal
+ * equations and the residual variance, when the samples fill too few cells), 0 for
+ * held parameters, FLOWCAL_REAL_MAX for directions the data do not fix; and sd[6] that
+ * of f from s^2 H^-1 alone, the spread the noise would give. args->cost gets the final
+ * sum of rho, args->iterations the steps taken. ws: the arrays, in the workspace.
  */
-flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                              const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
-                              flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
-                              flowcal_key *key, flowcal_real sd[7], flowcal_real *cost,
-                              uint32_t *iterations, flowcal_refine_ws *ws);
+flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowcal_real sd[7],
+                              flowcal_refine_ws *ws);
 
 /* The pieces of refine.c that uncertainty.c shares (7 = the refinement's coordinates:
  * f, fdot, f omega1, f omega2, omega3 and two angles of the epipole): a sample's

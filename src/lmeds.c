@@ -107,6 +107,21 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
     return c;
 }
 
+/* The search's state, which flowcal_lmeds() hands to local_opt() as one pointer rather
+ * than as a dozen arguments (issue 13: on Cortex-M4F they were 32 bytes of outgoing
+ * arguments in flowcal_lmeds()'s frame and the registers holding them in
+ * local_opt()'s, under the deepest chain): the walk (count samples, step, score()'s
+ * stride, the order statistic half), the PRNG state, the distances and the mask, the
+ * best criterion and whether the best is a raw seven-point fit. */
+typedef struct lmeds_search {
+    size_t count, step, stride, half;
+    flowcal_real *scratch;
+    uint8_t *mask;
+    flowcal_real best;
+    uint32_t state;
+    int raw;
+} lmeds_search;
+
 /*
  * The LMedS criterion of a candidate, or FLOWCAL_REAL_MAX as soon as it cannot beat
  * `best` (distances into d, all n of them when it can). Two exits, so that a bad
@@ -121,9 +136,11 @@ static size_t count_within(const flowcal_real *d, size_t n, flowcal_real thr2)
  */
 #define PRE ((size_t)32)
 #define PRE_ABOVE ((size_t)25)
-static flowcal_real score(const flowcal_ctx *cx, const flowcal_cw *cw, size_t count,
-                          size_t stride, size_t half, flowcal_real best, flowcal_real *d)
+static flowcal_real score(const flowcal_ctx *cx, const flowcal_cw *cw, const lmeds_search *sr)
 {
+    const size_t count = sr->count, stride = sr->stride, half = sr->half;
+    const flowcal_real best = sr->best;
+    flowcal_real *d = sr->scratch;
     size_t k, i = 0, above = 0;
     const size_t limit = count - half - 1u; /* most samples >= best a better one can have */
     for (k = 0; k < count; k++) {
@@ -179,10 +196,7 @@ static size_t scatter_stride(size_t n)
 #define LO_ROUNDS_EACH 2 /* for each new best, before the adaptive count */
 #define LO_SUBSETS 6
 #define LO_SIZE 14u /* two minimal samples: clean more often than larger ones */
-static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mask,
-                      uint32_t *state, size_t count, size_t step, size_t stride, size_t half,
-                      int rounds,
-                      flowcal_cw *best, flowcal_real *best_med, int *raw)
+static void local_opt(const flowcal_ctx *cx, lmeds_search *sr, int rounds, flowcal_cw *best)
 {
     const flowcal_options *opt = cx->opt;
     const flowcal_real sigma_floor = flowcal_sigma_floor(cx->kappa2);
@@ -192,16 +206,24 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
         flowcal_real sg, thr2, k2 = opt->inlier_k * opt->inlier_k;
         uint32_t nb = 0;
         int improved = 0;
-        distances(cx, best, count, step, scratch);
-        sg = flowcal_band_sigma(scratch, count, *best_med, k2, sigma_floor, *raw ? 7u : 0u);
+        distances(cx, best, sr->count, sr->step, sr->scratch);
+        sg = flowcal_band_sigma(sr->scratch, sr->count, sr->best, k2, sigma_floor,
+                                sr->raw ? 7u : 0u);
         thr2 = k2 * sg * sg;
-        distances(cx, best, count, step, scratch);
-        for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
-            /* bit 1: the band; bit 2: its inner half, distance <= 0.6745 sigma (the
-             * median of |N(0, sigma^2)|; scratch holds squares, 0.6745^2 = 0.455) */
-            mask[i] = (uint8_t)(((scratch[k] <= thr2) ? 2u : 0u) |
-                                ((scratch[k] <= FLOWCAL_R(0.455) * sg * sg) ? 4u : 0u));
-            nb += (scratch[k] <= thr2) ? 1u : 0u;
+        distances(cx, best, sr->count, sr->step, sr->scratch);
+        {
+            /* the walk in locals within each loop (the byte stores into mask could
+             * alias *sr), not across the calls, whose registers they would hold */
+            const flowcal_real *d = sr->scratch;
+            uint8_t *mask = sr->mask;
+            const size_t count = sr->count, step = sr->step;
+            for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
+                /* bit 1: the band; bit 2: its inner half, distance <= 0.6745 sigma (the
+                 * median of |N(0, sigma^2)|; d holds squares, 0.6745^2 = 0.455) */
+                mask[i] = (uint8_t)(((d[k] <= thr2) ? 2u : 0u) |
+                                    ((d[k] <= FLOWCAL_R(0.455) * sg * sg) ? 4u : 0u));
+                nb += (d[k] <= thr2) ? 1u : 0u;
+            }
         }
         if (nb < 2u * FLOWCAL_MIN_POINTS) {
             break;
@@ -209,22 +231,27 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
         for (r = 0; r <= LO_SUBSETS; r++) {
             flowcal_cw *cand = &cx->ws->est.lmeds.lo; /* the workspace's (issue 13) */
             flowcal_real med;
-            for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
-                /* subset r = 0 is the whole band, r = 1 its inner half; the others
-                 * keep LO_SIZE/nb of it */
-                uint8_t in = (uint8_t)((r == 1) ? ((mask[i] & 4u) != 0u)
-                                                : ((mask[i] & 2u) &&
-                                                   (r == 0 || below(state, nb) < LO_SIZE)));
-                mask[i] = (uint8_t)((mask[i] & 6u) | in);
+            {
+                uint8_t *mask = sr->mask;
+                const size_t count = sr->count, step = sr->step;
+                for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
+                    /* subset r = 0 is the whole band, r = 1 its inner half; the others
+                     * keep LO_SIZE/nb of it */
+                    uint8_t in = (uint8_t)((r == 1) ? ((mask[i] & 4u) != 0u)
+                                                    : ((mask[i] & 2u) &&
+                                                       (r == 0 ||
+                                                        below(&sr->state, nb) < LO_SIZE)));
+                    mask[i] = (uint8_t)((mask[i] & 6u) | in);
+                }
             }
-            if (flowcal_fit_step_warm(cx, mask, FLOWCAL_R(0), best, cand) != FLOWCAL_OK) {
+            if (flowcal_fit_step_warm(cx, sr->mask, FLOWCAL_R(0), best, cand) != FLOWCAL_OK) {
                 continue;
             }
-            med = score(cx, cand, count, stride, half, *best_med, scratch);
-            if (med < *best_med) {
-                *best_med = med;
+            med = score(cx, cand, sr);
+            if (med < sr->best) {
+                sr->best = med;
                 *best = *cand;
-                *raw = 0;
+                sr->raw = 0;
                 improved = 1;
             }
         }
@@ -232,25 +259,29 @@ static void local_opt(const flowcal_ctx *cx, flowcal_real *scratch, uint8_t *mas
             break;
         }
     }
-    for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
-        mask[i] = 0;
+    {
+        uint8_t *mask = sr->mask;
+        const size_t count = sr->count, step = sr->step;
+        for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
+            mask[i] = 0;
+        }
     }
 }
 
 /* One minimal sample of the walk's first count samples and its 0 to 3 candidates
  * (ws->cand). Not inlined: its indices and the QR's registers would otherwise sit in
  * flowcal_lmeds()'s frame under local_opt() and score() too (issue 13). */
-FLOWCAL_NOINLINE static int draw(const flowcal_ctx *cx, uint32_t *state, size_t count,
-                                 int sub, size_t step, flowcal_lmeds_ws *ws)
+FLOWCAL_NOINLINE static int draw(const flowcal_ctx *cx, lmeds_search *sr, int sub,
+                                 flowcal_lmeds_ws *ws)
 {
     uint32_t idx[7];
     flowcal_real *rows = ws->rows;
     int c;
-    flowcal_sample7(state, count, idx);
+    flowcal_sample7(&sr->state, sr->count, idx);
     for (c = 0; c < 7; c++) {
         flowcal_real *pm = ws->pm, *pd = ws->pd;
         /* sample idx of the walk: (idx step) mod n */
-        size_t j = sub ? (size_t)(((uint64_t)idx[c] * (uint64_t)step) % (uint64_t)cx->n)
+        size_t j = sub ? (size_t)(((uint64_t)idx[c] * (uint64_t)sr->step) % (uint64_t)cx->n)
                        : (size_t)idx[c];
         flowcal_normalize_point(&cx->T, &cx->flow[j], pm, pd);
         flowcal_design_row(pm, pd, &rows[9u * (size_t)c]);
@@ -267,51 +298,57 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
     /* Rounding floor for sigma in normalised units (data are O(1) there): exact data
      * would otherwise put the threshold at zero and call every point an outlier. */
     const flowcal_real sigma_floor = flowcal_sigma_floor(cx->kappa2);
-    uint32_t state = opt->seed ? opt->seed : 0x9E3779B9u; /* xorshift needs x != 0 */
     uint32_t m_min = flowcal_sample_count(opt->outlier_fraction, opt->confidence,
                                           opt->max_samples);
     uint32_t m = m_min, s;
-    flowcal_real best = FLOWCAL_REAL_MAX, k2 = opt->inlier_k * opt->inlier_k, thr2;
+    flowcal_real k2 = opt->inlier_k * opt->inlier_k, thr2;
     /* The search (samples, scores, local optimisation) runs on the first `count`
      * samples of the walk, so that its cost does not grow with n; the inlier mask and
      * sigma at the end are over all n. */
     const int sub = n > LMEDS_SUB;
-    const size_t count = sub ? LMEDS_SUB : n, stride = scatter_stride(n);
+    lmeds_search sr;
+    size_t i;
+    int found = 0;
+    sr.count = sub ? LMEDS_SUB : n;
+    sr.stride = scatter_stride(n);
     /* the walk over the samples the search sees: in index order when that is all of
      * them (score() still visits them scattered), else the scattered one */
-    const size_t step = sub ? stride : 1u;
+    sr.step = sub ? sr.stride : 1u;
     /* The h-th smallest squared distance, h = floor(n/2) + floor((p+1)/2) with p = 7
      * unknowns (Rousseeuw and Leroy 1987): the plain median would, for n < 14, fall
      * among the sample's own seven zero distances and tell no candidate apart. */
-    size_t i, half = count / 2u + 3u;
-    int found = 0, raw = 1;
+    sr.half = sr.count / 2u + 3u;
+    sr.scratch = scratch;
+    sr.mask = mask;
+    sr.best = FLOWCAL_REAL_MAX;
+    sr.state = opt->seed ? opt->seed : 0x9E3779B9u; /* xorshift needs x != 0 */
+    sr.raw = 1;
     for (i = 0; i < n; i++) {
         mask[i] = 0; /* local_opt() uses bits 0..2 of the samples it sees */
     }
     for (s = 0; s < m; s++) {
         flowcal_cw *cand = ws->cand;
-        int nc = draw(cx, &state, count, sub, step, ws), c;
+        int nc = draw(cx, &sr, sub, ws), c;
         for (c = 0; c < nc; c++) {
-            flowcal_real med = score(cx, &cand[c], count, stride, half, best, scratch);
-            if (med < best) {
-                best = med;
+            flowcal_real med = score(cx, &cand[c], &sr);
+            if (med < sr.best) {
+                sr.best = med;
                 out->cw = cand[c];
                 found = 1;
-                raw = 1;
+                sr.raw = 1;
                 if (opt->reclassify) {
-                    local_opt(cx, scratch, mask, &state, count, step, stride, half,
-                              LO_ROUNDS_EACH, &out->cw, &best, &raw);
-                    distances(cx, &out->cw, count, step, scratch);
+                    local_opt(cx, &sr, LO_ROUNDS_EACH, &out->cw);
+                    distances(cx, &out->cw, sr.count, sr.step, scratch);
                 }
                 if (opt->adaptive) {
                     /* Sample count for the outlier share this fit implies. */
-                    flowcal_real sg = flowcal_band_sigma(scratch, count, best, k2,
-                                                         sigma_floor, raw ? 7u : 0u),
+                    flowcal_real sg = flowcal_band_sigma(scratch, sr.count, sr.best, k2,
+                                                         sigma_floor, sr.raw ? 7u : 0u),
                                  eps;
                     uint32_t ma;
-                    eps = FLOWCAL_R(1) - (flowcal_real)count_within(scratch, count,
+                    eps = FLOWCAL_R(1) - (flowcal_real)count_within(scratch, sr.count,
                                                                     k2 * sg * sg) /
-                                             (flowcal_real)count;
+                                             (flowcal_real)sr.count;
                     ma = flowcal_sample_count(eps, opt->confidence, opt->max_samples);
                     m = ma > m_min ? ma : m_min;
                 }
@@ -324,14 +361,13 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
     }
     if (opt->reclassify) {
         /* the final best to convergence: every stage after this starts from its band */
-        local_opt(cx, scratch, mask, &state, count, step, stride, half, LO_ROUNDS, &out->cw,
-                  &best, &raw);
+        local_opt(cx, &sr, LO_ROUNDS, &out->cw);
     }
     /* Over all n: the band's sigma from the search's median (an estimate of the same
      * order statistic), then the mask. */
-    out->median = best;
+    out->median = sr.best;
     distances(cx, &out->cw, n, 1u, scratch);
-    out->sigma = flowcal_band_sigma(scratch, n, best, k2, sigma_floor, raw ? 7u : 0u);
+    out->sigma = flowcal_band_sigma(scratch, n, sr.best, k2, sigma_floor, sr.raw ? 7u : 0u);
     thr2 = k2 * out->sigma * out->sigma;
     distances(cx, &out->cw, n, 1u, scratch);
     for (i = 0; i < n; i++) {

@@ -187,18 +187,10 @@ static flowcal_real loss(flowcal_real d2, flowcal_real c2, flowcal_real *weight)
     return c2 / FLOWCAL_R(6) * (FLOWCAL_R(1) - q * q * q);
 }
 
-typedef struct problem {
-    const flowcal_flow *flow;
-    size_t n;
-    const uint8_t *use;
-    const flowcal_norm *Tc;
-    flowcal_real kappa;
-    flowcal_real c2;
-    flowcal_model model;
-    int newton; /* H with Tukey's rho'' rather than the IRLS weight (see evaluate()) */
-    flowcal_real *D; /* the 9 x NP derivative of the pair at evaluate()'s k, in the workspace */
-    flowcal_cw *cw;  /* the pair at evaluate()'s k, in the workspace */
-} problem;
+/* evaluate()'s problem is flowcal_refine()'s arguments (flowcal_internal.h), which
+ * the caller keeps in its workspace: not a copy in flowcal_refine()'s frame, under
+ * evaluate() and the jackknife (issue 13). */
+typedef flowcal_refine_args problem;
 
 /* D (9 x NP, row-major): the pair's derivative along each parameter at k, 0 when held.
  * w: its vectors (the workspace's: issue 13's stack). */
@@ -514,13 +506,11 @@ static void covariance(const flowcal_real L[NP * NP], flowcal_model model, flowc
     }
 }
 
-flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                              const flowcal_norm *Tc, flowcal_real kappa2, flowcal_model model,
-                              flowcal_real c2, uint32_t max_iterations, flowcal_real tol,
-                              flowcal_key *key, flowcal_real sd[7], flowcal_real *cost_out,
-                              uint32_t *iterations, flowcal_refine_ws *ws)
+flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowcal_real sd[7],
+                              flowcal_refine_ws *ws)
 {
-    problem p;
+    problem *p = args;
+    const flowcal_model model = p->model;
     /* H, Hd, g at the key and Hn, Hdn, gn at the trial point: a trial is evaluated with
      * its normal equations, which an accepted step (most of them) then keeps, instead
      * of a pass for the cost and another for the equations (the pointers swap) */
@@ -530,25 +520,18 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
     size_t used = 0;
     uint32_t it;
     int j, free_count = 0;
-    p.flow = flow;
-    p.n = n;
-    p.use = use;
-    p.Tc = Tc;
-    p.kappa = FLOWCAL_SQRT(kappa2);
-    p.c2 = c2;
-    p.model = model;
-    p.newton = 0;
-    p.D = ws->D;
-    p.cw = &ws->cw;
+    p->newton = 0;
+    p->D = ws->D;
+    p->cw = &ws->cw;
     for (j = 0; j < NP; j++) {
         free_count += is_free(model, j);
     }
-    param_derivative(key, model, p.D, &ws->dir);
-    cost = evaluate(&p, key, H, Hd, g, &used);
+    param_derivative(key, model, p->D, &ws->dir);
+    cost = evaluate(p, key, H, Hd, g, &used);
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
-    for (it = 0; it < max_iterations; it++) {
+    for (it = 0; it < p->max_iterations; it++) {
         /* the trial point and the step, in the workspace (issue 13) */
         flowcal_key *next = &ws->next;
         flowcal_real *x = ws->x, c1 = cost;
@@ -563,8 +546,8 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
                 }
                 chol_solve(L, x);
                 if (apply(key, x, model, next, &ws->dir)) {
-                    param_derivative(next, model, p.D, &ws->dir);
-                    c1 = evaluate(&p, next, Hn, Hdn, gn, &u1);
+                    param_derivative(next, model, p->D, &ws->dir);
+                    c1 = evaluate(p, next, Hn, Hdn, gn, &u1);
                     accepted = (c1 <= cost) && (u1 >= FLOWCAL_MIN_POINTS);
                 }
             }
@@ -594,28 +577,24 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
             t = g, g = gn, gn = t;
             cost = c1;
             used = u1;
-            if (!p.newton && near) {
+            if (!p->newton && near) {
                 /* within a tenth of a sd: Newton's steps from here (switching at 1 sd
                  * or from the start found other minima on TUM: --fixed-focal 10.9% ->
                  * 12.1%, and the RS-corrected flows 3.0% -> 4.4%); the trial's
                  * equations had the IRLS weight, so they are formed again with rho'' */
-                p.newton = 1;
-                param_derivative(key, model, p.D, &ws->dir);
-                cost = evaluate(&p, key, H, Hd, g, &used);
+                p->newton = 1;
+                param_derivative(key, model, p->D, &ws->dir);
+                cost = evaluate(p, key, H, Hd, g, &used);
             }
-            if (!(drop > tol * cost) ||
+            if (!(drop > p->tol * cost) ||
                 !(drop * un > FLOWCAL_R(1e-3) * cost)) {
                 it++;
                 break;
             }
         }
     }
-    if (iterations != NULL) {
-        *iterations = it;
-    }
-    if (cost_out != NULL) {
-        *cost_out = cost;
-    }
+    p->iterations = it;
+    p->cost = cost;
     if (sd != NULL) {
         /* Covariance s^2 H^-1 of the least-squares fit, with the residual variance s^2
          * from the cost (2 cost = sum d^2) over the degrees of freedom left. Held
@@ -650,8 +629,8 @@ flowcal_status flowcal_refine(const flowcal_flow *flow, size_t n, const uint8_t 
              * covariance of the coordinates replaces cov when the samples fill enough
              * cells; a cell that alone fixes a direction leaves theta undetermined. */
             param_derivative(key, model, ws->D, &ws->dir);
-            if (flowcal_block_jackknife(flow, n, use, Tc, p.kappa, model, key, ws->D, H, g,
-                                        cov, &ws->jk) < 0) {
+            if (flowcal_block_jackknife(p->flow, p->n, p->use, p->Tc, p->kappa, model, key, ws->D,
+                                        H, g, cov, &ws->jk) < 0) {
                 ok = 0;
             }
         }

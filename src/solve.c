@@ -105,13 +105,15 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
 
 /* What flowcal_solve() keeps from one stage to the next, in the workspace (before the
  * stages' arrays) rather than on its stack (issue 13): the options it works with (a
- * copy, whose model AUTO changes), the stages' context, the LMedS answer, the pairs,
+ * copy, whose model AUTO changes), the stages' context, the LMedS answer, the
+ * refinements' problem and counts, the pairs,
  * keys and calibration of the starts, the frame, the standard deviations, a
  * normalisation matrix. */
 typedef struct solve_ws {
     flowcal_options opt;
     flowcal_ctx cx;
     flowcal_lmeds_out lm;
+    flowcal_refine_args ra; /* the refinements' problem (flowcal_refine()) */
     flowcal_cw cw, pix, cal, all, kc;
     flowcal_key key, k2, kz;
     flowcal_norm Tc;
@@ -120,16 +122,19 @@ typedef struct solve_ws {
 } solve_ws;
 
 /* The public size counts this and the stages' arrays: FLOWCAL_WORKSPACE_SCRATCH_REALS
- * is every real of both exactly (the context's 5 and LMedS's 11 included), the options
- * are sizeof(flowcal_options), and FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size
- * hold the context's pointers and counts (6), LMedS's sample count and the padding
- * the compiler puts around them: 7 to 10 words on the ABIs built here (10 on the
- * Cortex-M7 double build, where a real is aligned to 8 and a pointer is 4). So the
+ * is every real of both exactly (the context's 5, LMedS's 11 and the refinements'
+ * problem's 4 included), the options are sizeof(flowcal_options), and
+ * FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size hold the context's pointers and
+ * counts (6), LMedS's sample count, the refinements' problem's pointers and counts (10)
+ * and the padding the compiler puts around them: 14 to 20 words on the ABIs built
+ * here (20 on the Cortex-M7 double build, where a real is aligned to 8 and a pointer
+ * is 4). So the
  * check is a bound, not an equality: an ABI that pads more fails it, at compile time.
  * The lower bound (the non-real members without padding) keeps the count of reals
  * exact where nothing pads (Cortex-M4F float: it is an equality there). */
 #define SOLVE_NONREAL_BYTES \
-    (4u * sizeof(void *) + sizeof(size_t) + sizeof(flowcal_weighting) + sizeof(uint32_t))
+    (9u * sizeof(void *) + 2u * sizeof(size_t) + sizeof(flowcal_weighting) + \
+     sizeof(flowcal_model) + sizeof(int) + 3u * sizeof(uint32_t))
 #define SOLVE_REAL_BYTES \
     (FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) + sizeof(flowcal_options))
 typedef char flowcal_scratch_size_check
@@ -191,35 +196,39 @@ static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
 }
 
 /* The Tukey refinement of one start (c2 = (FLOWCAL_TUKEY_C sigma)^2, over all samples), at
- * most max_iterations steps; its final cost into *cost. */
-static flowcal_status refine_start(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
-                                   const flowcal_options *opt, uint32_t max_iterations,
-                                   flowcal_real kappa2,
-                                   flowcal_real c2, flowcal_key *key, flowcal_real *cost,
-                                   uint32_t *iterations, flowcal_scratch *ws)
+ * most max_iterations steps; its final cost and steps into ra (whose samples, frame,
+ * noise ratio and tolerance solve() set once). */
+static flowcal_status refine_start(flowcal_refine_args *ra, const flowcal_options *opt,
+                                   uint32_t max_iterations, flowcal_real c2, flowcal_key *key,
+                                   flowcal_scratch *ws)
 {
     if (opt->model != FLOWCAL_MODEL_FREE) {
         key->fdot = 0; /* the seed's fdot is noise on constant-focal flow */
     }
-    return flowcal_refine(flow, n, NULL, Tc, kappa2, opt->model, c2, max_iterations,
-                          opt->tolerance, key, NULL, cost, iterations, &ws->refine);
+    ra->use = NULL;
+    ra->c2 = c2;
+    ra->model = opt->model;
+    ra->max_iterations = max_iterations;
+    ra->iterations = 0;
+    return flowcal_refine(ra, key, NULL, &ws->refine);
 }
 
 /* The standard deviations: the normal equations of least squares on the mask at key
  * (no steps with LMedS: the Tukey fit stands, measured 1.01x a fit on the true inliers
  * without outliers against 1.05x for least squares on the mask); without LMedS the
  * whole fit, least squares on all samples. */
-static flowcal_status finish_key(const flowcal_flow *flow, size_t n, const flowcal_norm *Tc,
-                                 const flowcal_options *opt, flowcal_real kappa2,
+static flowcal_status finish_key(flowcal_refine_args *ra, const flowcal_options *opt,
                                  const uint8_t *mask, flowcal_key *key, flowcal_real sd[7],
-                                 uint32_t *iterations, flowcal_scratch *ws)
+                                 flowcal_scratch *ws)
 {
     if (opt->model != FLOWCAL_MODEL_FREE) {
         key->fdot = 0;
     }
-    return flowcal_refine(flow, n, mask, Tc, kappa2, opt->model, FLOWCAL_R(0),
-                          opt->robust ? 0u : opt->max_iterations, opt->tolerance, key, sd,
-                          NULL, iterations, &ws->refine);
+    ra->use = mask;
+    ra->c2 = 0;
+    ra->model = opt->model;
+    ra->max_iterations = opt->robust ? 0u : opt->max_iterations;
+    return flowcal_refine(ra, key, sd, &ws->refine);
 }
 
 /* The calibration frame: the normalised one (scale s, time unit tau, where every
@@ -303,12 +312,14 @@ static size_t behind(const flowcal_flow *flow, size_t n, const uint8_t *mask,
  * fdot = 0). Returns 1 with the constant-focal answer in *kz (refined as the zooming
  * one was: c2 > 0 Tukey over all samples, c2 = 0 least squares on the mask).
  */
-static int choose_fixed(const flowcal_flow *flow, size_t n, const uint8_t *mask,
-                        const flowcal_norm *Tc, const flowcal_options *opt,
-                        flowcal_real kappa2, flowcal_real c2, const flowcal_key *key,
+static int choose_fixed(flowcal_refine_args *ra, const uint8_t *mask,
+                        const flowcal_options *opt, flowcal_real c2, const flowcal_key *key,
                         const flowcal_real sd[6], flowcal_key *kz, uint32_t *iterations,
                         flowcal_scratch *ws)
 {
+    const flowcal_flow *flow = ra->flow;
+    const size_t n = ra->n;
+    const flowcal_norm *Tc = ra->Tc;
     size_t used = count_marked(mask, n);
     /* sd 0 with fdot != 0: exact flow, which fixes fdot; FLOWCAL_REAL_MAX: it does not */
     flowcal_real z2 = (sd[1] >= FLOWCAL_REAL_MAX) ? FLOWCAL_R(0)
@@ -317,7 +328,6 @@ static int choose_fixed(const flowcal_flow *flow, size_t n, const uint8_t *mask,
                                                   : FLOWCAL_R(0);
     const size_t slack = used / 50u + 2u;
     size_t back = 0;
-    uint32_t it = 0;
     int test = z2 < FLOWCAL_LOG((flowcal_real)used);
     if (!test) {
         back = behind(flow, n, mask, Tc, key);
@@ -327,13 +337,15 @@ static int choose_fixed(const flowcal_flow *flow, size_t n, const uint8_t *mask,
     }
     *kz = *key;
     kz->fdot = 0;
-    if (used <= 7u ||
-        flowcal_refine(flow, n, (c2 > 0) ? NULL : mask, Tc, kappa2,
-                       FLOWCAL_MODEL_FIXED_FOCAL, c2, opt->max_iterations, opt->tolerance,
-                       kz, NULL, NULL, &it, &ws->refine) != FLOWCAL_OK) {
+    ra->use = (c2 > 0) ? NULL : mask;
+    ra->c2 = c2;
+    ra->model = FLOWCAL_MODEL_FIXED_FOCAL;
+    ra->max_iterations = opt->max_iterations;
+    ra->iterations = 0;
+    if (used <= 7u || flowcal_refine(ra, kz, NULL, &ws->refine) != FLOWCAL_OK) {
         return 0; /* the zooming answer stands */
     }
-    *iterations += it;
+    *iterations += ra->iterations;
     return test || back > behind(flow, n, mask, Tc, kz) + slack;
 }
 
@@ -521,6 +533,11 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                         : opt->noise_ratio * cx->T.tau * opt->noise_ratio * cx->T.tau;
     }
     calib_frame(&cx->T, opt, &w->Tc, &ks2);
+    w->ra.flow = flow;
+    w->ra.n = n;
+    w->ra.Tc = &w->Tc;
+    w->ra.kappa = FLOWCAL_SQRT(ks2);
+    w->ra.tol = opt->tolerance;
     robust_ok = (st == FLOWCAL_OK); /* what follows may fail and be rescued */
     if (st == FLOWCAL_OK) {
         st = flowcal_fit(cx, mask, fit_steps(opt), &w->cw, &iterations);
@@ -534,16 +551,17 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
          * trimmed start can end in a worse basin, or have no closed form, where the
          * plain one calibrates; with gross outliers the plain start ends higher).
          * sigma from the first start's distances over the inliers. */
-        flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, cost2 = 0, sigma_c = 0;
+        flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, sigma_c = 0;
         uint32_t it2 = 0;
         int have1 = (st == FLOWCAL_OK), have2, plain = 1;
         if (have1) {
             flowcal_key_to_cw(&w->key, &w->kc);
             sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
             c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
-            have1 = refine_start(flow, n, &w->Tc, opt, opt->max_iterations, ks2, c2, &w->key, &cost,
-                                 &refine_it, cx->ws) ==
+            have1 = refine_start(&w->ra, opt, opt->max_iterations, c2, &w->key, cx->ws) ==
                     FLOWCAL_OK;
+            cost = w->ra.cost;
+            refine_it = w->ra.iterations;
         }
         if (have1) {
             /* The plain start is a least-squares fit to every sample: with more than
@@ -568,17 +586,16 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
              * if it is below the first start's cost by then: a start in a worse basin
              * (with gross outliers the plain fit's) does not get there, and would
              * otherwise take the full max_iterations to say so. */
-            uint32_t it3 = 0;
             uint32_t probe = (opt->max_iterations < PROBE_ITERATIONS) ? opt->max_iterations
                                                                       : PROBE_ITERATIONS;
-            have2 = refine_start(flow, n, &w->Tc, opt, probe, ks2, c2, &w->k2, &cost2, &it2, cx->ws) ==
-                    FLOWCAL_OK && (!have1 || cost2 < cost);
+            have2 = refine_start(&w->ra, opt, probe, c2, &w->k2, cx->ws) == FLOWCAL_OK &&
+                    (!have1 || w->ra.cost < cost);
+            it2 = w->ra.iterations;
             if (have2 && it2 == probe && opt->max_iterations > it2) {
                 probe = opt->max_iterations - it2;
-                have2 = refine_start(flow, n, &w->Tc, opt, probe, ks2, c2, &w->k2, &cost2, &it3,
-                                     cx->ws) ==
-                        FLOWCAL_OK && (!have1 || cost2 < cost);
-                it2 += it3;
+                have2 = refine_start(&w->ra, opt, probe, c2, &w->k2, cx->ws) == FLOWCAL_OK &&
+                        (!have1 || w->ra.cost < cost);
+                it2 += w->ra.iterations;
             }
         }
         if (have2) {
@@ -598,16 +615,20 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         c2_lm = c2;
     }
     if (st == FLOWCAL_OK && opt->refine) {
-        uint32_t it = 0;
-        st = finish_key(flow, n, &w->Tc, opt, ks2, mask, &w->key, w->sd, &it, cx->ws);
+        uint32_t it;
+        w->ra.iterations = 0;
+        st = finish_key(&w->ra, opt, mask, &w->key, w->sd, cx->ws);
+        it = w->ra.iterations;
         refine_it += it;
         if (st == FLOWCAL_OK && auto_model &&
-            choose_fixed(flow, n, mask, &w->Tc, opt, ks2, c2_lm, &w->key, w->sd, &w->kz, &refine_it,
+            choose_fixed(&w->ra, mask, opt, c2_lm, &w->key, w->sd, &w->kz, &refine_it,
                          cx->ws)) {
             opt->model = FLOWCAL_MODEL_FIXED_FOCAL;
             w->key = w->kz;
-            st = finish_key(flow, n, &w->Tc, opt, ks2, mask, &w->key, w->sd, &it, cx->ws);
-            refine_it += it;
+            /* as the counter it was: a refinement that stops at once leaves it */
+            w->ra.iterations = it;
+            st = finish_key(&w->ra, opt, mask, &w->key, w->sd, cx->ws);
+            refine_it += w->ra.iterations;
         }
     }
     if (st == FLOWCAL_OK && opt->refine && opt->model != FLOWCAL_MODEL_KNOWN_FOCAL &&
