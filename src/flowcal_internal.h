@@ -193,6 +193,11 @@ flowcal_real flowcal_weight(const flowcal_cw *cw, flowcal_weighting wt,
                             flowcal_real kappa2, flowcal_real c2, const flowcal_real m[2],
                             const flowcal_real md[2]);
 
+/* One sample in normalised coordinates and its design row. */
+typedef struct flowcal_sample_ws {
+    flowcal_real m[2], md[2], row[9];
+} flowcal_sample_ws;
+
 /* M = sum over samples with bit 0 of use[i] set (all when use is NULL) of weight u u^T
  * (flowcal_weight), streamed: no n x 9 matrix is stored. M is full 9x9, row-major.
  * Returns the number of samples with a positive weight. */
@@ -200,6 +205,13 @@ size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *
                              const flowcal_norm *T, const flowcal_cw *weight_cw,
                              flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
                              flowcal_real M[81]);
+
+/* The same with the sample and its row in s (the fits' workspace, irls.c) rather than
+ * on the stack, under LMedS's local optimisation (issue 13). */
+size_t flowcal_normal_matrix_ws(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                                const flowcal_norm *T, const flowcal_cw *weight_cw,
+                                flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
+                                flowcal_real M[81], flowcal_sample_ws *s);
 
 /* ---- jacobi.c: symmetric 9x9 eigen-solve ---- */
 
@@ -245,7 +257,7 @@ typedef struct flowcal_fit_ws {
         flowcal_real L[81];
     } u;
     flowcal_real e[9];                  /* the eigenvector being finished or iterated */
-    flowcal_real m[2], md[2], row[9];   /* one sample and its design row (the polish) */
+    flowcal_sample_ws smp;              /* one sample and its row (normal matrix, polish) */
     flowcal_cw prev, next;              /* flowcal_fit(): the last weights, the new fit */
     flowcal_real e0[9], e1[9];          /* and both as vectors */
 } flowcal_fit_ws;

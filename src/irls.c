@@ -22,7 +22,7 @@ static void refine(const flowcal_flow *flow, size_t n, const uint8_t *use,
     /* the sample and its row in the workspace (they go through memory to the calls
      * anyway); the sums g stay local, where they need not be */
     flowcal_real g[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, norm2 = 0, k;
-    flowcal_real *m = ws->m, *md = ws->md, *u = ws->row;
+    flowcal_real *m = ws->smp.m, *md = ws->smp.md, *u = ws->smp.row;
     size_t i;
     int j, q;
     for (i = 0; i < n; i++) {
@@ -92,7 +92,7 @@ static flowcal_status step(const flowcal_flow *flow, size_t n, const uint8_t *us
 {
     flowcal_real *M = ws->M, *eval = ws->u.eig.eval, *evec = ws->u.eig.evec;
     flowcal_status st;
-    size_t used = flowcal_normal_matrix(flow, n, use, T, weights, wt, kappa2, c2, M);
+    size_t used = flowcal_normal_matrix_ws(flow, n, use, T, weights, wt, kappa2, c2, M, &ws->smp);
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
@@ -183,8 +183,8 @@ flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
 {
     flowcal_fit_ws *ws = &cx->ws->est.fit;
     flowcal_real *M = ws->M, *e = ws->e;
-    if (flowcal_normal_matrix(cx->flow, cx->n, use, &cx->T, start, cx->wt, cx->kappa2, c2,
-                              M) <
+    if (flowcal_normal_matrix_ws(cx->flow, cx->n, use, &cx->T, start, cx->wt, cx->kappa2, c2,
+                                 M, &ws->smp) <
         FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }

@@ -123,8 +123,9 @@ typedef struct lmeds_search {
 } lmeds_search;
 
 /*
- * The LMedS criterion of a candidate, or FLOWCAL_REAL_MAX as soon as it cannot beat
- * `best` (distances into d, all n of them when it can). Two exits, so that a bad
+ * The LMedS criterion of a candidate over the search's count samples, or
+ * FLOWCAL_REAL_MAX as soon as it cannot beat `best` (sr->best; distances into
+ * d = sr->scratch, all count of them when it can). Two exits, so that a bad
  * candidate costs a few dozen distances instead of n (in the spirit of Matas and
  * Chum's preemptive / SPRT tests for RANSAC):
  *  - preemptive: a candidate at least as good as the best has at least h of n

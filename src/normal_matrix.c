@@ -95,18 +95,19 @@ static void accumulate(flowcal_real M[81], const flowcal_real u[9], flowcal_real
     M[80] += wu * u8;
 }
 
-size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                             const flowcal_norm *T, const flowcal_cw *weight_cw,
-                             flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
-                             flowcal_real M[81])
+size_t flowcal_normal_matrix_ws(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                                const flowcal_norm *T, const flowcal_cw *weight_cw,
+                                flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
+                                flowcal_real M[81], flowcal_sample_ws *s)
 {
+    flowcal_real *m = s->m, *md = s->md, *u = s->row;
     size_t i, used = 0;
     int j, k;
     for (j = 0; j < 81; j++) {
         M[j] = 0;
     }
     for (i = 0; i < n; i++) {
-        flowcal_real m[2], md[2], u[9], wgt;
+        flowcal_real wgt;
         if (use != NULL && (use[i] & 1u) == 0) {
             continue;
         }
@@ -125,4 +126,13 @@ size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *
         }
     }
     return used;
+}
+
+size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *use,
+                             const flowcal_norm *T, const flowcal_cw *weight_cw,
+                             flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
+                             flowcal_real M[81])
+{
+    flowcal_sample_ws s;
+    return flowcal_normal_matrix_ws(flow, n, use, T, weight_cw, wt, kappa2, c2, M, &s);
 }
