@@ -133,6 +133,6 @@ size_t flowcal_normal_matrix(const flowcal_flow *flow, size_t n, const uint8_t *
                              flowcal_weighting wt, flowcal_real kappa2, flowcal_real c2,
                              flowcal_real M[81])
 {
-    flowcal_sample_ws s;
+    flowcal_sample_ws s = {{0, 0}, {0, 0}, {0}}; /* written before read; zeroed for cppcheck */
     return flowcal_normal_matrix_ws(flow, n, use, T, weight_cw, wt, kappa2, c2, M, &s);
 }

@@ -246,11 +246,14 @@ static void calib_frame(const flowcal_norm *T, const flowcal_options *opt,
 
 /* The seed of the refinement from a pair in normalised coordinates: the closed form
  * of §5 in the calibration frame, or for a known f the calibrated-case least squares.
- * ws: the arrays (the stages' region, free between the fits and the refinement). */
-static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
-                               const flowcal_norm *T, const flowcal_flow *flow, size_t n,
-                               const uint8_t *use, flowcal_key *key, flowcal_seed_ws *ws)
+ * The samples, frame, options and arrays (the stages' region, free between the fits and
+ * the refinement) from cx: four arguments, none on flowcal_solve()'s stack (issue 13). */
+static flowcal_status seed_key(const flowcal_ctx *cx, const flowcal_cw *cw,
+                               const uint8_t *use, flowcal_key *key)
 {
+    const flowcal_options *opt = cx->opt;
+    const flowcal_norm *T = &cx->T;
+    flowcal_seed_ws *ws = &cx->ws->seed;
     flowcal_real *Hc = ws->Hc;
     flowcal_status st;
     int i;
@@ -271,8 +274,8 @@ static flowcal_status seed_key(const flowcal_cw *cw, const flowcal_options *opt,
          * its f_sigma decide. The other conditions of §5 are geometry, and stand. */
         flowcal_real ks2;
         calib_frame(T, opt, &ws->Tc, &ks2);
-        st = flowcal_focal_grid_seed(flow, n, use, &ws->Tc, ks2, &ws->cal, opt->degeneracy_tol,
-                                     key, &ws->grid);
+        st = flowcal_focal_grid_seed(cx->flow, cx->n, use, &ws->Tc, ks2, &ws->cal,
+                                     opt->degeneracy_tol, key, &ws->grid);
     }
     return st;
 }
@@ -543,7 +546,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         st = flowcal_fit(cx, mask, fit_steps(opt), &w->cw, &iterations);
     }
     if (st == FLOWCAL_OK) {
-        st = seed_key(&w->cw, opt, &cx->T, flow, n, mask, &w->key, &cx->ws->seed);
+        st = seed_key(cx, &w->cw, mask, &w->key);
     }
     if (robust_ok && opt->refine && opt->robust) {
         /* Two starts of the Tukey refinement, the lower cost wins: the robust fit's
@@ -574,8 +577,7 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
                     n / 10u;
         }
         have2 = plain && flowcal_fit(cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
-                seed_key(&w->all, opt, &cx->T, flow, n, NULL, &w->k2, &cx->ws->seed) ==
-                    FLOWCAL_OK;
+                seed_key(cx, &w->all, NULL, &w->k2) == FLOWCAL_OK;
         if (have2 && !(c2 > 0)) {
             flowcal_key_to_cw(&w->k2, &w->kc);
             sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
