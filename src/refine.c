@@ -216,13 +216,14 @@ static void param_derivative(const flowcal_key *k, flowcal_model model, flowcal_
  * n = 1000 +9% instructions); rows is 5, 6 or 9. */
 static inline flowcal_real dot_rows(const flowcal_real Jp[9], const flowcal_real *c, int rows)
 {
-    flowcal_real s = Jp[0] * c[0] + Jp[1] * c[NP] + Jp[2] * c[2 * NP] + Jp[3] * c[3 * NP] +
-                     Jp[4] * c[4 * NP];
+    const size_t r = NP; /* D's row stride */
+    flowcal_real s = Jp[0] * c[0] + Jp[1] * c[r] + Jp[2] * c[2 * r] + Jp[3] * c[3 * r] +
+                     Jp[4] * c[4 * r];
     if (rows > 5) {
-        s += Jp[5] * c[5 * NP];
+        s += Jp[5] * c[5 * r];
     }
     if (rows > 6) {
-        s = s + Jp[6] * c[6 * NP] + Jp[7] * c[7 * NP] + Jp[8] * c[8 * NP];
+        s = s + Jp[6] * c[6 * r] + Jp[7] * c[7 * r] + Jp[8] * c[8 * r];
     }
     return s;
 }
