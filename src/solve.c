@@ -29,9 +29,11 @@
  *      (choose_fixed())                                   (3-30 LM iterations) + 1
  *   8. reconstruct: depths and the sign of v (§6)        1 pass
  *
- * The per-stage figures are from 8de6e16; the totals now (bench --callgrind-one, seeds
- * 1..7, the NOTES-DEV decision 40 commit) 5.86 M / 16.8 M with AUTO (8.5 M / 34.8 M at
- * 8de6e16, 23.6 M / 114.5 M at cbff415).
+ * The per-stage figures are from 8de6e16 (BENCHMARKS.md has today's, from bench/run.sh);
+ * the totals at the end of session 6 (bench --callgrind-one, seeds 1..7) 4.64 M / 11.3 M
+ * with AUTO (8.5 M / 34.8 M at 8de6e16, 23.6 M / 114.5 M at cbff415). Since 8de6e16 the
+ * plain start (4) is skipped when the first start finds gross outliers (NOTES-DEV
+ * decision 42).
  */
 #include "flowcal_internal.h"
 
