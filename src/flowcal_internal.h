@@ -291,8 +291,8 @@ typedef struct flowcal_est_ws {
 typedef struct flowcal_jk_ws {
     flowcal_real jk[7 * 7];             /* the jackknife covariance */
     flowcal_real mean[7], m2[7 * 7];    /* Welford's running mean and outer products */
-    flowcal_real Hb[7 * 7], L[7 * 7];   /* one cell: H - H_b and its factor */
-    flowcal_real gb[7], x[7], dx[7], Hd[7];
+    flowcal_real Hb[3][7 * 7], L[7 * 7]; /* a column's 3 cells: H - H_b; the factor */
+    flowcal_real gb[3][7], filled[3], x[7], dx[7], Hd[7];
     flowcal_cw cw;                      /* the pair at the key */
     flowcal_real lo[2], hi[2], span[2]; /* the samples' box */
     flowcal_real m[2], md[2], gr[4];    /* one sample and its residual's gradient */
@@ -410,6 +410,16 @@ int flowcal_seven_point_ws(const flowcal_real rows[63], flowcal_cw out[3],
 
 /* k-th smallest of a[0..n-1] (k < n), reordering a; iterative, no recursion. */
 flowcal_real flowcal_select(flowcal_real *a, size_t n, size_t k);
+
+/* A walk over n samples that scatters them whatever order a tracker gave them in:
+ * i_k = k step mod n with a step coprime with n (flowcal_scatter_stride(), lmeds.c),
+ * so that its first m samples are a spread subset; step 1 is index order. */
+size_t flowcal_scatter_stride(size_t n);
+static inline size_t flowcal_walk_next(size_t i, size_t step, size_t n)
+{
+    i += step;
+    return (i >= n) ? i - n : i;
+}
 /* Smallest sigma the robust steps use, in normalised units, for the noise ratio^2 in
  * those units. */
 flowcal_real flowcal_sigma_floor(flowcal_real kappa2);
@@ -510,7 +520,8 @@ void flowcal_key_to_cw(const flowcal_key *key, flowcal_cw *cw);
  * (issue 13). Inputs: the samples, the mask of those in use (bit 0; all when NULL),
  * the frame, the square root of the noise ratio squared, Tukey's c^2 (0: least
  * squares), the model, the tolerance, the step limit. Outputs: the final cost and the
- * steps taken. newton, D and cw are flowcal_refine()'s own (evaluate()'s state). */
+ * steps taken. newton, count, step, D and cw are flowcal_refine()'s own (evaluate()'s
+ * state). */
 typedef struct flowcal_refine_args {
     const flowcal_flow *flow;
     size_t n;
@@ -519,6 +530,7 @@ typedef struct flowcal_refine_args {
     flowcal_real kappa, c2;
     flowcal_model model;
     int newton;       /* H with Tukey's rho'' rather than the IRLS weight (see evaluate()) */
+    size_t count, step; /* evaluate()'s samples: the first count of the walk by step */
     flowcal_real *D;  /* the 9 x NP derivative of the pair at evaluate()'s k, in the workspace */
     flowcal_cw *cw;   /* the pair at evaluate()'s k, in the workspace */
     flowcal_real tol;

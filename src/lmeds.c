@@ -74,16 +74,11 @@ uint32_t flowcal_sample_count(flowcal_real eps, flowcal_real P, uint32_t cap)
 
 /*
  * The search sees `count` samples: all n, or when n is larger the first LMEDS_SUB of
- * the walk i_k = k step mod n with a step coprime with n (scatter_stride()), so that a
+ * the walk i_k = k step mod n with a step coprime with n (flowcal_scatter_stride()), so that a
  * tracker's scan order does not bias which ones (k -> i_k is one add and compare).
  * Measured at n = 1000, 25% outliers: the search costs a quarter, and the ratios to a
  * fit on the true inliers do not move beyond their noise (BENCHMARKS.md).
  */
-static size_t walk_next(size_t i, size_t step, size_t n)
-{
-    i += step;
-    return (i >= n) ? i - n : i;
-}
 
 /* Distances to cw of the first count samples of the walk by step, d[k] for sample i_k. */
 static void distances(const flowcal_ctx *cx, const flowcal_cw *cw, size_t count,
@@ -94,7 +89,7 @@ static void distances(const flowcal_ctx *cx, const flowcal_cw *cw, size_t count,
         flowcal_real m[2], md[2];
         flowcal_normalize_point(&cx->T, &cx->flow[i], m, md);
         d[k] = flowcal_distance2(cw, cx->wt, cx->kappa2, m, md);
-        i = walk_next(i, stride, cx->n);
+        i = flowcal_walk_next(i, stride, cx->n);
     }
 }
 
@@ -153,13 +148,13 @@ static flowcal_real score(const flowcal_ctx *cx, const flowcal_cw *cw, const lme
         if (above > limit || (k + 1u == PRE && count >= 2u * PRE && above > PRE_ABOVE)) {
             return FLOWCAL_REAL_MAX;
         }
-        i = walk_next(i, stride, cx->n);
+        i = flowcal_walk_next(i, stride, cx->n);
     }
     return flowcal_select(d, count, half);
 }
 
-/* A stride coprime with n (a prime that does not divide it), for score()'s order. */
-static size_t scatter_stride(size_t n)
+/* A stride coprime with n (a prime that does not divide it), for the walk. */
+size_t flowcal_scatter_stride(size_t n)
 {
     static const uint32_t primes[6] = {7919u, 7907u, 7901u, 7883u, 7879u, 7877u};
     int k;
@@ -218,7 +213,7 @@ static void local_opt(const flowcal_ctx *cx, lmeds_search *sr, int rounds, flowc
             const flowcal_real *d = sr->scratch;
             uint8_t *mask = sr->mask;
             const size_t count = sr->count, step = sr->step;
-            for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
+            for (k = 0, i = 0; k < count; k++, i = flowcal_walk_next(i, step, cx->n)) {
                 /* bit 1: the band; bit 2: its inner half, distance <= 0.6745 sigma (the
                  * median of |N(0, sigma^2)|; d holds squares, 0.6745^2 = 0.455) */
                 mask[i] = (uint8_t)(((d[k] <= thr2) ? 2u : 0u) |
@@ -235,7 +230,7 @@ static void local_opt(const flowcal_ctx *cx, lmeds_search *sr, int rounds, flowc
             {
                 uint8_t *mask = sr->mask;
                 const size_t count = sr->count, step = sr->step;
-                for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
+                for (k = 0, i = 0; k < count; k++, i = flowcal_walk_next(i, step, cx->n)) {
                     /* subset r = 0 is the whole band, r = 1 its inner half; the others
                      * keep LO_SIZE/nb of it */
                     uint8_t in = (uint8_t)((r == 1) ? ((mask[i] & 4u) != 0u)
@@ -263,7 +258,7 @@ static void local_opt(const flowcal_ctx *cx, lmeds_search *sr, int rounds, flowc
     {
         uint8_t *mask = sr->mask;
         const size_t count = sr->count, step = sr->step;
-        for (k = 0, i = 0; k < count; k++, i = walk_next(i, step, cx->n)) {
+        for (k = 0, i = 0; k < count; k++, i = flowcal_walk_next(i, step, cx->n)) {
             mask[i] = 0;
         }
     }
@@ -311,7 +306,7 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
     size_t i;
     int found = 0;
     sr.count = sub ? LMEDS_SUB : n;
-    sr.stride = scatter_stride(n);
+    sr.stride = flowcal_scatter_stride(n);
     /* the walk over the samples the search sees: in index order when that is all of
      * them (score() still visits them scattered), else the scattered one */
     sr.step = sub ? sr.stride : 1u;

@@ -10,6 +10,11 @@
  */
 #include "flowcal_internal.h"
 
+#define LAMBDA0 FLOWCAL_R(1e-4) /* the first damping, relative to H's diagonal */
+#define LM_SUB ((size_t)1024) /* samples of the steps far from the minimum, at most */
+#define LAMBDA_ALL FLOWCAL_R(1e-3) /* the least damping of the first steps over all:
+                                      1e-4 or the subset's (down to 1e-10) had Newton's
+                                      first steps rejected up to 10 times (n = 10^4) */
 #define NP 7 /* the coordinates of direction(): f, fdot, f omega1, f omega2, omega3 and
                 two angles of the epipole */
 
@@ -293,6 +298,22 @@ static void accumulate(flowcal_real H[NP * NP], const flowcal_real J[NP], flowca
     H[48] += wa * j6;
 }
 
+/* g += w d J and, when Hd is not NULL, Hd += w J^2 (the diagonal of the IRLS weight's
+ * H, when H has rho''), written out for the reason accumulate() is; (w J[a]) first,
+ * as accumulate() forms it, so that without Hd H's diagonal is Hd to the bit. */
+static void gradient(flowcal_real g[NP], flowcal_real Hd[NP], const flowcal_real J[NP],
+                     flowcal_real w, flowcal_real d)
+{
+    const flowcal_real w0 = w * J[0], w1 = w * J[1], w2 = w * J[2], w3 = w * J[3],
+                       w4 = w * J[4], w5 = w * J[5], w6 = w * J[6];
+    g[0] += w0 * d; g[1] += w1 * d; g[2] += w2 * d; g[3] += w3 * d;
+    g[4] += w4 * d; g[5] += w5 * d; g[6] += w6 * d;
+    if (Hd != NULL) {
+        Hd[0] += w0 * J[0]; Hd[1] += w1 * J[1]; Hd[2] += w2 * J[2]; Hd[3] += w3 * J[3];
+        Hd[4] += w4 * J[4]; Hd[5] += w5 * J[5]; Hd[6] += w6 * J[6];
+    }
+}
+
 /*
  * The cost at k and, when H is not NULL, the Gauss-Newton normal equations H, g of
  * the distances d_i = r_i / |grad r_i| (Sampson, eq. 12's residual over its gradient
@@ -314,7 +335,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
     const flowcal_real *D = p->D;
     flowcal_real cost = 0;
     const flowcal_real kap = p->kappa;
-    size_t i, cnt = 0;
+    size_t i, j, cnt = 0;
     int a;
     flowcal_key_to_cw(k, cw);
     if (H != NULL) {
@@ -326,7 +347,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
             Hd[a] = 0;
         }
     }
-    for (i = 0; i < p->n; i++) {
+    for (j = 0, i = 0; j < p->count; j++, i = flowcal_walk_next(i, p->step, p->n)) {
         flowcal_real m[2], md[2], r, gr[4], gg, sq, d, wgt, rho;
         if (p->use != NULL && (p->use[i] & 1u) == 0) {
             continue;
@@ -358,10 +379,7 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
                 flowcal_real u = d * d / p->c2;
                 wh = (FLOWCAL_R(1) - u) * (FLOWCAL_R(1) - FLOWCAL_R(5) * u);
             }
-            for (a = 0; a < NP; a++) {
-                g[a] += wgt * J[a] * d;
-                Hd[a] += wgt * J[a] * J[a];
-            }
+            gradient(g, p->newton ? Hd : NULL, J, wgt, d);
             accumulate(H, J, wh);
         }
     }
@@ -370,6 +388,9 @@ static flowcal_real evaluate(const problem *p, const flowcal_key *k, flowcal_rea
         for (a = 0; a < NP; a++) {
             for (b = 0; b < a; b++) {
                 H[a * NP + b] = H[b * NP + a];
+            }
+            if (!p->newton) {
+                Hd[a] = H[a * NP + a]; /* the same products, summed alike */
             }
         }
     }
@@ -524,6 +545,19 @@ static void covariance(const flowcal_real L[NP * NP], flowcal_model model, flowc
     }
 }
 
+/* The switch from the subset's steps to Newton's over all samples: the cost and
+ * normal equations at key over all of them. */
+static flowcal_real all_samples(problem *p, const flowcal_key *key, flowcal_real *H,
+                                flowcal_real *Hd, flowcal_real *g, size_t *used,
+                                flowcal_refine_ws *ws)
+{
+    p->count = p->n;
+    p->step = 1u;
+    p->newton = 1;
+    param_derivative(key, p->model, p->D, &ws->dir);
+    return evaluate(p, key, H, Hd, g, used);
+}
+
 flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowcal_real sd[7],
                               flowcal_refine_ws *ws)
 {
@@ -534,11 +568,24 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
      * of a pass for the cost and another for the equations (the pointers swap) */
     flowcal_real *H = ws->H, *Hd = ws->Hd, *g = ws->g, *L = ws->L, cost;
     flowcal_real *Hn = ws->Hn, *Hdn = ws->Hdn, *gn = ws->gn;
-    flowcal_real lambda = FLOWCAL_R(1e-4);
+    flowcal_real lambda = LAMBDA0;
     size_t used = 0;
     uint32_t it;
     int j, free_count = 0;
     p->newton = 0;
+    /* Far from the minimum, a step needs no more samples than fix it to a fraction of a
+     * standard deviation: with many, the steps run on the first LM_SUB of a scattered
+     * walk until they are within a tenth of that subset's sd, a few sd of the minimum
+     * over all (sqrt(n / LM_SUB) of them), which Newton's steps over all then reach in
+     * a few (NOTES-DEV decision 45: at n = 10^4 a solve's LM takes 13 passes, not
+     * 20). Only for the Tukey loss over all samples: least squares on a mask is the
+     * final answer's equations. */
+    p->count = p->n;
+    p->step = 1u;
+    if (p->use == NULL && p->c2 > 0 && p->n >= 2u * LM_SUB) {
+        p->count = LM_SUB;
+        p->step = flowcal_scatter_stride(p->n);
+    }
     p->D = ws->D;
     p->cw = &ws->cw;
     for (j = 0; j < NP; j++) {
@@ -573,6 +620,11 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
                 lambda *= FLOWCAL_R(10);
             }
         }
+        if (!accepted && p->count < p->n) {
+            cost = all_samples(p, key, H, Hd, g, &used, ws);
+            lambda = LAMBDA_ALL;
+            continue;
+        }
         if (!accepted) {
             break; /* no step lowers the cost: a minimum, to working precision */
         }
@@ -595,6 +647,14 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
             t = g, g = gn, gn = t;
             cost = c1;
             used = u1;
+            if (p->count < p->n && (near || !(drop > p->tol * cost) ||
+                                     !(drop * un > FLOWCAL_R(1e-3) * cost))) {
+                /* near the subset's minimum: Newton's steps over all samples from here,
+                 * damped afresh (a new problem, a few of its sd from its minimum) */
+                cost = all_samples(p, key, H, Hd, g, &used, ws);
+                lambda = lambda < LAMBDA_ALL ? LAMBDA_ALL : lambda;
+                continue;
+            }
             if (!p->newton && near) {
                 /* within a tenth of a sd: Newton's steps from here (switching at 1 sd
                  * or from the start found other minima on TUM: --fixed-focal 10.9% ->
@@ -610,6 +670,9 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
                 break;
             }
         }
+    }
+    if (p->count < p->n) {
+        cost = all_samples(p, key, H, Hd, g, &used, ws); /* the step limit, on the subset */
     }
     p->iterations = it;
     p->cost = cost;

@@ -127,15 +127,15 @@ typedef struct solve_ws {
  * is every real of both exactly (the context's 5, LMedS's 11 and the refinements'
  * problem's 4 included), the options are sizeof(flowcal_options), and
  * FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size hold the context's pointers and
- * counts (6), LMedS's sample count, the refinements' problem's pointers and counts (10)
- * and the padding the compiler puts around them: 14 to 20 words on the ABIs built
- * here (20 on the Cortex-M7 double build, where a real is aligned to 8 and a pointer
+ * counts (6), LMedS's sample count, the refinements' problem's pointers and counts (12)
+ * and the padding the compiler puts around them: 16 to 22 words on the ABIs built
+ * here (22 on the Cortex-M7 double build, where a real is aligned to 8 and a pointer
  * is 4). So the
  * check is a bound, not an equality: an ABI that pads more fails it, at compile time.
  * The lower bound (the non-real members without padding) keeps the count of reals
  * exact where nothing pads (Cortex-M4F float: it is an equality there). */
 #define SOLVE_NONREAL_BYTES \
-    (9u * sizeof(void *) + 2u * sizeof(size_t) + sizeof(flowcal_weighting) + \
+    (9u * sizeof(void *) + 4u * sizeof(size_t) + sizeof(flowcal_weighting) + \
      sizeof(flowcal_model) + sizeof(int) + 3u * sizeof(uint32_t))
 #define SOLVE_REAL_BYTES \
     (FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) + sizeof(flowcal_options))

@@ -33,18 +33,20 @@
  * On flow that meets the noise model the jackknife agrees with s^2 H^-1 (median ratio
  * 1.1 on the synthetic control), so calibrated answers stay calibrated.
  *
- * Cost: one pass for the bounding box, then one per cell in which only the cell's
- * samples are differentiated (each sample once in all: one Levenberg-Marquardt pass)
- * and the others cost a cell index; nine 7 x 7 Cholesky solves. No storage per sample
- * or per cell.
+ * Cost: one pass for the bounding box, then one per column of cells in which only that
+ * column's samples are differentiated (each sample once in all: one Levenberg-Marquardt
+ * pass) and the others cost a cell index; nine 7 x 7 Cholesky solves. No storage per
+ * sample; one column's sums.
  */
 #include "flowcal_internal.h"
 
 #define NP 7               /* refine.c's coordinates: f, fdot, f omega1, f omega2,
                               omega3, two angles of the epipole */
-#define GRID 3             /* cells per side */
+#define GRID 3             /* cells per side (flowcal_jk_ws holds a column's) */
 #define MIN_CELLS 6        /* fewer cells with samples: no jackknife (see below) */
 #define MIN_SAMPLES ((size_t)4 * NP) /* fewer samples in use: no jackknife */
+
+typedef char flowcal_jk_grid_is_3[(GRID == 3) ? 1 : -1];
 
 /* The cell (0 .. GRID^2 - 1) of a position m in the box lo + [0, span). */
 static int cell_of(const flowcal_real m[2], const flowcal_real lo[2],
@@ -84,9 +86,9 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
 {
     /* Welford's running mean and sum of outer products: no step is stored */
     flowcal_real *mean = ws->mean, *m2 = ws->m2;
-    flowcal_real *Hb = ws->Hb, *gb = ws->gb, *L = ws->L, *x = ws->x, *dx = ws->dx,
-                 *Hd = ws->Hd;
-    int b, a, j, cells = 0;
+    flowcal_real *L = ws->L, *x = ws->x, *dx = ws->dx, *Hd = ws->Hd;
+    int b, a, j, c0, cells = 0;
+    flowcal_real *filled = ws->filled; /* 1 where a cell of the column has samples */
     size_t i;
     for (j = 0; j < NP; j++) {
         mean[j] = 0;
@@ -94,23 +96,31 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
     for (j = 0; j < NP * NP; j++) {
         m2[j] = 0;
     }
-    for (b = 0; b < grid * grid; b++) {
-        size_t members = 0;
-        for (j = 0; j < NP * NP; j++) {
-            Hb[j] = 0;
-        }
-        for (j = 0; j < NP; j++) {
-            gb[j] = 0;
+    /* One pass per column of cells, summing its grid cells at once (a pass per cell
+     * cost nine of normalising and placing every sample); the cells are then taken
+     * in the order b = c0 grid + c1, each cell's samples in index order. */
+    for (c0 = 0; c0 < grid; c0++) {
+        for (b = 0; b < grid; b++) {
+            filled[b] = 0;
+            for (j = 0; j < NP * NP; j++) {
+                ws->Hb[b][j] = 0;
+            }
+            for (j = 0; j < NP; j++) {
+                ws->gb[b][j] = 0;
+            }
         }
         for (i = 0; i < p->n; i++) {
             flowcal_real *m = ws->m, *md = ws->md, *gr = ws->gr, r, gg, sq, d;
+            int c;
             if (p->use != NULL && (p->use[i] & 1u) == 0) {
                 continue;
             }
             flowcal_normalize_point(p->Tc, &p->flow[i], m, md);
-            if (cell_of(m, p->lo, p->span, grid) != b) {
+            c = cell_of(m, p->lo, p->span, grid);
+            if (c / grid != c0) {
                 continue;
             }
+            c -= c0 * grid;
             flowcal_residual_grad(p->cw, p->kappa, m, md, &r, gr);
             gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
             if (!(gg > 0)) {
@@ -118,37 +128,40 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
             }
             sq = FLOWCAL_SQRT(gg);
             d = r / sq;
-            flowcal_refine_sample_sums(m, md, gr, sq, d, p->kappa, p->D, Hb, gb);
-            members++;
+            flowcal_refine_sample_sums(m, md, gr, sq, d, p->kappa, p->D, ws->Hb[c], ws->gb[c]);
+            filled[c] = 1;
         }
-        if (members == 0) {
-            continue;
-        }
-        cells++;
-        /* without the cell: H - H_b, and the step -(H - H_b)^-1 (g - g_b) */
-        for (a = 0; a < NP; a++) {
-            for (j = a; j < NP; j++) {
-                Hb[a * NP + j] = H[a * NP + j] - Hb[a * NP + j];
-                Hb[j * NP + a] = Hb[a * NP + j];
+        for (b = 0; b < grid; b++) {
+            flowcal_real *Hb = ws->Hb[b], *gb = ws->gb[b];
+            if (!(filled[b] > 0)) {
+                continue;
             }
-            x[a] = flowcal_refine_is_free(p->model, a) ? gb[a] - g[a] : FLOWCAL_R(0);
-            Hd[a] = Hb[a * NP + a];
-        }
-        /* As for s^2 H^-1: a ridge at rounding level when a pivot is not positive
-         * (H - H_b rounds); if the cell still holds a direction alone, the data
-         * without it do not fix theta. */
-        if (!flowcal_refine_cholesky(Hb, Hd, p->model, FLOWCAL_R(0), L) &&
-            !flowcal_refine_cholesky(Hb, Hd, p->model, FLOWCAL_R(64) * FLOWCAL_EPS, L)) {
-            return -1;
-        }
-        flowcal_refine_chol_solve(L, x);
-        for (a = 0; a < NP; a++) {
-            dx[a] = x[a] - mean[a];
-            mean[a] += dx[a] / (flowcal_real)cells;
-        }
-        for (a = 0; a < NP; a++) {
-            for (j = 0; j < NP; j++) {
-                m2[a * NP + j] += dx[a] * (x[j] - mean[j]);
+            cells++;
+            /* without the cell: H - H_b, and the step -(H - H_b)^-1 (g - g_b) */
+            for (a = 0; a < NP; a++) {
+                for (j = a; j < NP; j++) {
+                    Hb[a * NP + j] = H[a * NP + j] - Hb[a * NP + j];
+                    Hb[j * NP + a] = Hb[a * NP + j];
+                }
+                x[a] = flowcal_refine_is_free(p->model, a) ? gb[a] - g[a] : FLOWCAL_R(0);
+                Hd[a] = Hb[a * NP + a];
+            }
+            /* As for s^2 H^-1: a ridge at rounding level when a pivot is not positive
+             * (H - H_b rounds); if the cell still holds a direction alone, the data
+             * without it do not fix theta. */
+            if (!flowcal_refine_cholesky(Hb, Hd, p->model, FLOWCAL_R(0), L) &&
+                !flowcal_refine_cholesky(Hb, Hd, p->model, FLOWCAL_R(64) * FLOWCAL_EPS, L)) {
+                return -1;
+            }
+            flowcal_refine_chol_solve(L, x);
+            for (a = 0; a < NP; a++) {
+                dx[a] = x[a] - mean[a];
+                mean[a] += dx[a] / (flowcal_real)cells;
+            }
+            for (a = 0; a < NP; a++) {
+                for (j = 0; j < NP; j++) {
+                    m2[a * NP + j] += dx[a] * (x[j] - mean[j]);
+                }
             }
         }
     }

@@ -524,6 +524,56 @@ static void test_fusion_restart_and_input(void **state)
     }
 }
 
+/*
+ * Many samples (n = 6000, 25% outliers, the defaults): the refinement's steps far from
+ * the minimum run on a subset of 1024 samples, and Newton's steps over all of them
+ * finish (refine.c, NOTES-DEV decision 45). Without that finish the answer would sit
+ * about sqrt(6000 / 1024) = 2.4 of its sd from the minimum over all samples, and
+ * within 1 sigma of the truth would fall from about 68% to under 30%. Measured
+ * (40 constant-focal scenes whose CRB on f is at most 2%): see the message; bounds as
+ * test_sigma_calibrated's, and every scene answered.
+ */
+#define NL 6000
+static flowcal_flow g_flow_l[NL];
+static unsigned char g_work_l[FLOWCAL_WORKSPACE_SIZE(NL)];
+
+static void test_many_samples(void **state)
+{
+    uint64_t seed = 0;
+    int count = 0, in_f = 0, in3 = 0, bad = 0;
+    (void)state;
+    while (count < 40) {
+        scene s;
+        double sd[6];
+        flowcal_options opt;
+        flowcal_result r;
+        scene_random(&s, ++seed, 400, 1500, 4);
+        s.fdot = 0;
+        s.noise_pos = 0.1;
+        s.noise_vel = 0.1;
+        if (!crb_key(&s, NL, sd) || sd[0] / s.f > 0.02) {
+            continue;
+        }
+        s.outlier_frac = 0.25;
+        scene_flow(&s, NL, g_flow_l, NULL, NULL);
+        flowcal_options_init(&opt);
+        opt.cx = (flowcal_real)s.cx;
+        opt.cy = (flowcal_real)s.cy;
+        count++;
+        if (flowcal_solve(g_flow_l, NL, &opt, g_work_l, sizeof g_work_l, &r, NULL, NULL,
+                          NULL) != FLOWCAL_OK) {
+            bad++;
+            continue;
+        }
+        in_f += fabs((double)r.calib.f - s.f) <= (double)r.f_sigma;
+        in3 += fabs((double)r.calib.f - s.f) <= 3 * (double)r.f_sigma;
+    }
+    print_message("n = %d, 25%% outliers: within 1 sigma %d, within 3 sigma %d of %d "
+                  "(refused %d)\n", NL, in_f, in3, count, bad);
+    assert_true(bad == 0);
+    assert_true(in_f >= 0.5 * count && in3 >= 0.9 * count);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -538,6 +588,7 @@ int main(void)
         cmocka_unit_test(test_model_options),
         cmocka_unit_test(test_fusion),
         cmocka_unit_test(test_fusion_restart_and_input),
+        cmocka_unit_test(test_many_samples),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
