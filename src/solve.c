@@ -105,12 +105,12 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
     return n * per + FLOWCAL_WORKSPACE_FIXED;
 }
 
-/* What flowcal_solve() keeps from one stage to the next, in the workspace (before the
- * stages' arrays) rather than on its stack (issue 13): the options it works with (a
+/* What flowcal_solve()'s stages keep from one to the next, in the workspace (before the
+ * stages' arrays) rather than on a stack (issue 13): the options they work with (a
  * copy, whose model AUTO changes), the stages' context, the LMedS answer, the
- * refinements' problem and counts, the pairs,
- * keys and calibration of the starts, the frame, the standard deviations, a
- * normalisation matrix. */
+ * refinements' problem and counts, the pairs, keys and calibration of the starts, the
+ * frame, the standard deviations, a normalisation matrix, the per-sample arrays, the
+ * status, counts and flags. */
 typedef struct solve_ws {
     flowcal_options opt;
     flowcal_ctx cx;
@@ -121,22 +121,29 @@ typedef struct solve_ws {
     flowcal_norm Tc;
     flowcal_calibration calib;
     flowcal_real sd[7], H[9];
+    flowcal_real *scratch;    /* n reals */
+    uint8_t *mask;            /* n bytes: the inliers */
+    flowcal_real ks2, c2_lm;  /* the noise ratio squared in Tc; the refinement's c^2 */
+    flowcal_status st;        /* the last stage's */
+    uint32_t iterations, refine_it;
+    int mask_set, refined, robust_ok, auto_model;
 } solve_ws;
 
 /* The public size counts this and the stages' arrays: FLOWCAL_WORKSPACE_SCRATCH_REALS
- * is every real of both exactly (the context's 5, LMedS's 11 and the refinements'
- * problem's 4 included), the options are sizeof(flowcal_options), and
- * FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size hold the context's pointers and
- * counts (6), LMedS's sample count, the refinements' problem's pointers and counts (12)
- * and the padding the compiler puts around them: 16 to 22 words on the ABIs built
- * here (22 on the Cortex-M7 double build, where a real is aligned to 8 and a pointer
- * is 4). So the
+ * is every real of both exactly (the context's 5, LMedS's 11, the refinements'
+ * problem's 4 and the stages' 2 included), the options are sizeof(flowcal_options),
+ * and FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size hold the context's pointers
+ * and counts (6), LMedS's sample count, the refinements' problem's pointers and counts
+ * (12), the stages' arrays, status, counts and flags (9 words of 4 bytes) and the
+ * padding the compiler puts around them: up to 32 words on the ABIs built here (the
+ * Cortex-M7 double build, where a real is aligned to 8 and a pointer is 4). So the
  * check is a bound, not an equality: an ABI that pads more fails it, at compile time.
  * The lower bound (the non-real members without padding) keeps the count of reals
  * exact where nothing pads (Cortex-M4F float: it is an equality there). */
 #define SOLVE_NONREAL_BYTES \
-    (9u * sizeof(void *) + 4u * sizeof(size_t) + sizeof(flowcal_weighting) + \
-     sizeof(flowcal_model) + sizeof(int) + 3u * sizeof(uint32_t))
+    (11u * sizeof(void *) + 4u * sizeof(size_t) + sizeof(flowcal_weighting) + \
+     sizeof(flowcal_model) + 5u * sizeof(int) + 5u * sizeof(uint32_t) + \
+     sizeof(flowcal_status))
 #define SOLVE_REAL_BYTES \
     (FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) + sizeof(flowcal_options))
 typedef char flowcal_scratch_size_check
@@ -388,26 +395,26 @@ static uint32_t fit_steps(const flowcal_options *opt)
                                                             : opt->max_iterations;
 }
 
-flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
-                             const flowcal_options *opt_in, void *work, size_t work_size,
-                             flowcal_result *result, uint8_t *inliers,
-                             flowcal_real *depth, flowcal_real *points)
-{
-    flowcal_options *opt;
-    solve_ws *w;
-    flowcal_ctx *cx;
-    flowcal_real ks2 = 0;
-    flowcal_real *scratch, sigma = 0, c2_lm = 0; /* the refinement's Tukey cutoff */
-    flowcal_status st;
-    uint8_t *mask;
-    uintptr_t base;
-    size_t need, i, pad;
-    int mask_set = 0, refined = 0, robust_ok, auto_model;
-    uint32_t samples = 0, iterations = 0, refine_it = 0;
+/*
+ * The stages of flowcal_solve(), in order, each a function of the workspace's solve_ws
+ * (what one stage hands the next is there, not in a frame under every stage: issue
+ * 13's stack and its "short driver of named stages"; not inlined, so that each
+ * stage's frame is on the stack only while it runs). Each leaves its status in w->st;
+ * a stage after a failure does only what the failure still allows.
+ */
 
-    if (result == NULL) {
-        return FLOWCAL_ERR_BAD_ARG;
-    }
+/* The checks, the result's defaults, the workspace carved and the options copied. The
+ * checks read the caller's options (the defaults pass them); the copy the stages use,
+ * whose model AUTO changes, lives in the workspace once it is known to be large enough.
+ * NULL with result->status set when a check fails. */
+FLOWCAL_NOINLINE static solve_ws *start(const flowcal_flow *flow, size_t n, const flowcal_options *opt_in,
+                       void *work, size_t work_size, flowcal_result *result)
+{
+    flowcal_status st;
+    flowcal_options *opt;
+    flowcal_ctx *cx;
+    solve_ws *w;
+    size_t need, i;
     result->status = FLOWCAL_ERR_BAD_ARG;
     result->n = n;
     result->n_inliers = 0;
@@ -423,11 +430,8 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     result->refine_iterations = 0;
     result->model = (opt_in != NULL) ? opt_in->model : FLOWCAL_MODEL_AUTO;
     if (flow == NULL) {
-        return FLOWCAL_ERR_BAD_ARG;
+        return NULL;
     }
-    /* The checks read the caller's options (the defaults pass them); the copy the
-     * stages use, whose model AUTO changes, lives in the workspace once it is known to
-     * be large enough. */
     st = (opt_in != NULL) ? check_options(opt_in) : FLOWCAL_OK;
     if (st == FLOWCAL_OK && n < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_POINTS;
@@ -447,26 +451,25 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     }
     if (st != FLOWCAL_OK) {
         result->status = st;
-        return st;
+        return NULL;
     }
 
     /* Carve the workspace, aligned for the real type and pointers (SOLVE_ALIGN): what
-     * this function keeps (solve_ws) and the stages' arrays (flowcal_scratch), then n
-     * reals, with a rolling shutter n flow samples, then the n-byte mask, then the
-     * eigen-solver's
-     * FLOWCAL_EIGEN_WORKSPACE bytes (none for Jacobi; it aligns them itself). The size
-     * already holds the padding (256 >= alignment in FLOWCAL_WORKSPACE_FIXED). */
-    base = (uintptr_t)work;
-    pad = (size_t)((SOLVE_ALIGN - base % SOLVE_ALIGN) % SOLVE_ALIGN);
-    w = (solve_ws *)(void *)((unsigned char *)work + pad);
+     * the stages keep (solve_ws) and their arrays (flowcal_scratch), then n reals,
+     * with a rolling shutter n flow samples, then the n-byte mask, then the
+     * eigen-solver's FLOWCAL_EIGEN_WORKSPACE bytes (none for Jacobi; it aligns them
+     * itself). The size already holds the padding (256 >= alignment in
+     * FLOWCAL_WORKSPACE_FIXED). */
+    w = (solve_ws *)(void *)((unsigned char *)work +
+                             (SOLVE_ALIGN - (uintptr_t)work % SOLVE_ALIGN) % SOLVE_ALIGN);
     opt = &w->opt;
     if (opt_in != NULL) {
         *opt = *opt_in;
     } else {
         flowcal_options_init(opt);
     }
-    auto_model = (opt->model == FLOWCAL_MODEL_AUTO);
-    if (auto_model) {
+    w->auto_model = (opt->model == FLOWCAL_MODEL_AUTO);
+    if (w->auto_model) {
         opt->model = FLOWCAL_MODEL_FREE; /* until choose_fixed() has looked */
     }
     cx = &w->cx;
@@ -475,29 +478,53 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     cx->T.s = 1;
     cx->T.tau = 1;
     cx->ws = (flowcal_scratch *)(void *)(w + 1);
-    scratch = (flowcal_real *)(void *)(cx->ws + 1);
+    w->scratch = (flowcal_real *)(void *)(cx->ws + 1);
     for (i = 0; i < 7; i++) {
         w->sd[i] = 0;
     }
-    mask = (uint8_t *)(void *)(scratch + n);
-    if (opt->line_delay != 0) {
-        /* A rolling shutter's velocities made a global shutter's (rolling_shutter.c),
-         * into the workspace: every stage from here reads the corrected copy. */
-        flowcal_flow *rs = (flowcal_flow *)(void *)(scratch + n);
-        mask = (uint8_t *)(void *)(rs + n);
-        st = flowcal_rolling_shutter(flow, NULL, n, opt->line_delay, 0, rs);
-        if (st != FLOWCAL_OK) {
-            result->status = st;
-            return st;
-        }
-        flow = rs;
-    }
+    w->mask = (uint8_t *)(void *)(w->scratch + n);
     cx->flow = flow;
     cx->n = n;
     cx->opt = opt;
+    w->st = FLOWCAL_OK;
+    w->ks2 = 0;
+    w->c2_lm = 0;
+    w->lm.samples = 0;
+    w->lm.sigma = 0;
+    w->iterations = 0;
+    w->refine_it = 0;
+    w->mask_set = 0;
+    w->refined = 0;
+    w->robust_ok = 0;
+    return w;
+}
+
+/* Stages 0-3: the rolling shutter's correction, the normalisation, LMedS and its
+ * consensus test, the normalisation on the inliers. 0 when the correction fails: the
+ * solve ends there, with the caller's model in the result. */
+FLOWCAL_NOINLINE static int search(solve_ws *w)
+{
+    flowcal_ctx *cx = &w->cx;
+    const flowcal_options *opt = &w->opt;
+    const size_t n = cx->n;
+    uint8_t *mask = w->mask;
+    flowcal_status st;
+    if (opt->line_delay != 0) {
+        /* A rolling shutter's velocities made a global shutter's (rolling_shutter.c),
+         * into the workspace: every stage from here reads the corrected copy. */
+        flowcal_flow *rs = (flowcal_flow *)(void *)(w->scratch + n);
+        mask = (uint8_t *)(void *)(rs + n);
+        w->mask = mask;
+        st = flowcal_rolling_shutter(cx->flow, NULL, n, opt->line_delay, 0, rs);
+        if (st != FLOWCAL_OK) {
+            w->st = st;
+            return 0;
+        }
+        cx->flow = rs;
+    }
     cx->eig_work = mask + n;
 
-    st = flowcal_normalize_fit(flow, n, NULL, scratch, &cx->T);
+    st = flowcal_normalize_fit(cx->flow, n, NULL, w->scratch, &cx->T);
     /* In normalised units the velocity noise scales by tau relative to the position
      * noise (mdot' = s tau mdot, m' = s m). */
     cx->kappa2 = opt->noise_ratio * cx->T.tau * opt->noise_ratio * cx->T.tau;
@@ -507,23 +534,21 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     }
     if (st == FLOWCAL_OK) {
         if (opt->robust) {
-            st = flowcal_lmeds(cx, scratch, mask, &w->lm);
-            samples = w->lm.samples;
-            sigma = w->lm.sigma;
+            st = flowcal_lmeds(cx, w->scratch, mask, &w->lm);
             w->cw = w->lm.cw;
-
         } else {
+            size_t i;
             for (i = 0; i < n; i++) {
                 mask[i] = 1u;
             }
         }
     }
-    mask_set = (st == FLOWCAL_OK);
+    w->mask_set = (st == FLOWCAL_OK);
     if (st == FLOWCAL_OK && count_marked(mask, n) < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
     if (st == FLOWCAL_OK && opt->robust &&
-        sigma * FLOWCAL_SQRT(cx->kappa2) >= FLOWCAL_R(0.5) * FLOWCAL_SQRT2) {
+        w->lm.sigma * FLOWCAL_SQRT(cx->kappa2) >= FLOWCAL_R(0.5) * FLOWCAL_SQRT2) {
         /* The LMedS fit misses by half the median speed (sqrt 2 in these units; the
          * Sampson distance counts velocity error as velocity / kappa): it explains
          * nothing, as for a field of random vectors. Saying so beats any number. */
@@ -532,125 +557,162 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK && opt->robust) {
         /* Normalise again on the inliers alone: the outliers' flow (often the fastest)
          * should not set the unit of time for the fit. */
-        st = flowcal_normalize_fit(flow, n, mask, scratch, &cx->T);
+        st = flowcal_normalize_fit(cx->flow, n, mask, w->scratch, &cx->T);
         cx->kappa2 = (cx->wt == FLOWCAL_W_PAPER)
                         ? FLOWCAL_R(1)
                         : opt->noise_ratio * cx->T.tau * opt->noise_ratio * cx->T.tau;
     }
-    calib_frame(&cx->T, opt, &w->Tc, &ks2);
-    w->ra.flow = flow;
-    w->ra.n = n;
+    w->st = st;
+    return 1;
+}
+
+/* Stages 4-5: the calibration frame and the refinements' problem, the fit on the
+ * inliers and its seed. */
+FLOWCAL_NOINLINE static void fit(solve_ws *w)
+{
+    flowcal_ctx *cx = &w->cx;
+    const flowcal_options *opt = &w->opt;
+    calib_frame(&cx->T, opt, &w->Tc, &w->ks2);
+    w->ra.flow = cx->flow;
+    w->ra.n = cx->n;
     w->ra.Tc = &w->Tc;
-    w->ra.kappa = FLOWCAL_SQRT(ks2);
+    w->ra.kappa = FLOWCAL_SQRT(w->ks2);
     w->ra.tol = opt->tolerance;
-    robust_ok = (st == FLOWCAL_OK); /* what follows may fail and be rescued */
-    if (st == FLOWCAL_OK) {
-        st = flowcal_fit(cx, mask, fit_steps(opt), &w->cw, &iterations);
+    w->robust_ok = (w->st == FLOWCAL_OK); /* what follows may fail and be rescued */
+    if (w->st == FLOWCAL_OK) {
+        w->st = flowcal_fit(cx, w->mask, fit_steps(opt), &w->cw, &w->iterations);
     }
-    if (st == FLOWCAL_OK) {
-        st = seed_key(cx, &w->cw, mask, &w->key);
+    if (w->st == FLOWCAL_OK) {
+        w->st = seed_key(cx, &w->cw, w->mask, &w->key);
     }
-    if (robust_ok && opt->refine && opt->robust) {
-        /* Two starts of the Tukey refinement, the lower cost wins: the robust fit's
-         * and the plain fit's on all samples (on real flow without gross outliers the
-         * trimmed start can end in a worse basin, or have no closed form, where the
-         * plain one calibrates; with gross outliers the plain start ends higher).
-         * sigma from the first start's distances over the inliers. */
-        flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, sigma_c = 0;
-        uint32_t it2 = 0;
-        int have1 = (st == FLOWCAL_OK), have2, plain = 1;
-        if (have1) {
-            flowcal_key_to_cw(&w->key, &w->kc);
-            sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
-            c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
-            have1 = refine_start(&w->ra, opt, opt->max_iterations, c2, &w->key, cx->ws) ==
-                    FLOWCAL_OK;
-            cost = w->ra.cost;
-            refine_it = w->ra.iterations;
-        }
-        if (have1) {
-            /* The plain start is a least-squares fit to every sample. With more than
-             * a fifth of them beyond the first start's Tukey cutoff while that start
-             * still holds more than half (LMedS's premise) the data have gross
-             * outliers, and the plain start is theirs: it never won there (the
-             * bench's 25% outliers: its fit, often the focal grid and 5 LM
-             * iterations, for nothing). It runs otherwise, also when the first start
-             * holds under half: then that start has lost its basin, and on realbench
-             * (--fixed-focal) the plain one rescued it at 4-22% within the cutoff;
-             * its other wins there were all at 84% or more (NOTES-DEV decision 42). */
-            size_t kept;
-            flowcal_key_to_cw(&w->key, &w->kc);
-            kept = flowcal_classify(flow, n, &w->Tc, &w->kc, ks2, c2, scratch, NULL);
-            plain = n - kept <= n / 5u || kept < n / 2u;
-        }
-        have2 = plain && flowcal_fit(cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
-                seed_key(cx, &w->all, NULL, &w->k2) == FLOWCAL_OK;
-        if (have2 && !(c2 > 0)) {
-            flowcal_key_to_cw(&w->k2, &w->kc);
-            sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, ks2, mask, scratch);
-            c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
-        }
-        if (have2) {
-            /* The second start gets PROBE_ITERATIONS; it goes on to convergence only
-             * if it is below the first start's cost by then: a start in a worse basin
-             * (with gross outliers the plain fit's) does not get there, and would
-             * otherwise take the full max_iterations to say so. */
-            uint32_t probe = (opt->max_iterations < PROBE_ITERATIONS) ? opt->max_iterations
-                                                                      : PROBE_ITERATIONS;
+}
+
+/*
+ * Stage 6: two starts of the Tukey refinement, the lower cost wins: the robust fit's
+ * and the plain fit's on all samples (on real flow without gross outliers the trimmed
+ * start can end in a worse basin, or have no closed form, where the plain one
+ * calibrates; with gross outliers the plain start ends higher). sigma from the first
+ * start's distances over the inliers. Then the mask at inlier_k sigma.
+ */
+FLOWCAL_NOINLINE static void refine_starts(solve_ws *w)
+{
+    flowcal_ctx *cx = &w->cx;
+    const flowcal_options *opt = &w->opt;
+    const flowcal_flow *flow = cx->flow;
+    const size_t n = cx->n;
+    uint8_t *mask = w->mask;
+    flowcal_real c2 = 0, cost = FLOWCAL_REAL_MAX, sigma_c = 0;
+    uint32_t it2 = 0;
+    int have1 = (w->st == FLOWCAL_OK), have2, plain = 1;
+    if (have1) {
+        flowcal_key_to_cw(&w->key, &w->kc);
+        sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, w->ks2, mask, w->scratch);
+        c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
+        have1 = refine_start(&w->ra, opt, opt->max_iterations, c2, &w->key, cx->ws) ==
+                FLOWCAL_OK;
+        cost = w->ra.cost;
+        w->refine_it = w->ra.iterations;
+    }
+    if (have1) {
+        /* The plain start is a least-squares fit to every sample. With more than a
+         * fifth of them beyond the first start's Tukey cutoff while that start still
+         * holds more than half (LMedS's premise) the data have gross outliers, and the
+         * plain start is theirs: it never won there (the bench's 25% outliers: its
+         * fit, often the focal grid and 5 LM iterations, for nothing). It runs
+         * otherwise, also when the first start holds under half: then that start has
+         * lost its basin, and on realbench (--fixed-focal) the plain one rescued it at
+         * 4-22% within the cutoff; its other wins there were all at 84% or more
+         * (NOTES-DEV decision 42). */
+        size_t kept;
+        flowcal_key_to_cw(&w->key, &w->kc);
+        kept = flowcal_classify(flow, n, &w->Tc, &w->kc, w->ks2, c2, w->scratch, NULL);
+        plain = n - kept <= n / 5u || kept < n / 2u;
+    }
+    have2 = plain && flowcal_fit(cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
+            seed_key(cx, &w->all, NULL, &w->k2) == FLOWCAL_OK;
+    if (have2 && !(c2 > 0)) {
+        flowcal_key_to_cw(&w->k2, &w->kc);
+        sigma_c = flowcal_masked_sigma(flow, n, &w->Tc, &w->kc, w->ks2, mask, w->scratch);
+        c2 = FLOWCAL_TUKEY_C * FLOWCAL_TUKEY_C * sigma_c * sigma_c;
+    }
+    if (have2) {
+        /* The second start gets PROBE_ITERATIONS; it goes on to convergence only if it
+         * is below the first start's cost by then: a start in a worse basin (with
+         * gross outliers the plain fit's) does not get there, and would otherwise take
+         * the full max_iterations to say so. */
+        uint32_t probe = (opt->max_iterations < PROBE_ITERATIONS) ? opt->max_iterations
+                                                                  : PROBE_ITERATIONS;
+        have2 = refine_start(&w->ra, opt, probe, c2, &w->k2, cx->ws) == FLOWCAL_OK &&
+                (!have1 || w->ra.cost < cost);
+        it2 = w->ra.iterations;
+        if (have2 && it2 == probe && opt->max_iterations > it2) {
+            probe = opt->max_iterations - it2;
             have2 = refine_start(&w->ra, opt, probe, c2, &w->k2, cx->ws) == FLOWCAL_OK &&
                     (!have1 || w->ra.cost < cost);
-            it2 = w->ra.iterations;
-            if (have2 && it2 == probe && opt->max_iterations > it2) {
-                probe = opt->max_iterations - it2;
-                have2 = refine_start(&w->ra, opt, probe, c2, &w->k2, cx->ws) == FLOWCAL_OK &&
-                        (!have1 || w->ra.cost < cost);
-                it2 += w->ra.iterations;
-            }
+            it2 += w->ra.iterations;
         }
-        if (have2) {
-            w->key = w->k2;
-            refine_it = it2;
-        }
-        if (have1 || have2) {
-            st = FLOWCAL_OK;
-        } else if (st == FLOWCAL_OK) {
-            st = FLOWCAL_ERR_TOO_FEW_INLIERS; /* neither refinement kept 8 samples */
-        }
-        if (st == FLOWCAL_OK) {
-            flowcal_key_to_cw(&w->key, &w->kc);
-            flowcal_classify(flow, n, &w->Tc, &w->kc, ks2,
-                             opt->inlier_k * opt->inlier_k * sigma_c * sigma_c, scratch, mask);
-        }
-        c2_lm = c2;
     }
-    if (st == FLOWCAL_OK && opt->refine) {
+    if (have2) {
+        w->key = w->k2;
+        w->refine_it = it2;
+    }
+    if (have1 || have2) {
+        w->st = FLOWCAL_OK;
+    } else if (w->st == FLOWCAL_OK) {
+        w->st = FLOWCAL_ERR_TOO_FEW_INLIERS; /* neither refinement kept 8 samples */
+    }
+    if (w->st == FLOWCAL_OK) {
+        flowcal_key_to_cw(&w->key, &w->kc);
+        flowcal_classify(flow, n, &w->Tc, &w->kc, w->ks2,
+                         opt->inlier_k * opt->inlier_k * sigma_c * sigma_c, w->scratch, mask);
+    }
+    w->c2_lm = c2;
+}
+
+/* Stage 7: the standard deviations on the mask, AUTO's choice of model, whether the
+ * flow fixes f; the refined pair back in pixels. */
+FLOWCAL_NOINLINE static void conclude(solve_ws *w)
+{
+    flowcal_options *opt = &w->opt;
+    if (w->st == FLOWCAL_OK && opt->refine) {
         uint32_t it;
         w->ra.iterations = 0;
-        st = finish_key(&w->ra, opt, mask, &w->key, w->sd, cx->ws);
+        w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
         it = w->ra.iterations;
-        refine_it += it;
-        if (st == FLOWCAL_OK && auto_model &&
-            choose_fixed(&w->ra, mask, opt, c2_lm, &w->key, w->sd, &w->kz, &refine_it,
-                         cx->ws)) {
+        w->refine_it += it;
+        if (w->st == FLOWCAL_OK && w->auto_model &&
+            choose_fixed(&w->ra, w->mask, opt, w->c2_lm, &w->key, w->sd, &w->kz,
+                         &w->refine_it, w->cx.ws)) {
             opt->model = FLOWCAL_MODEL_FIXED_FOCAL;
             w->key = w->kz;
             /* as the counter it was: a refinement that stops at once leaves it */
             w->ra.iterations = it;
-            st = finish_key(&w->ra, opt, mask, &w->key, w->sd, cx->ws);
-            refine_it += w->ra.iterations;
+            w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
+            w->refine_it += w->ra.iterations;
         }
     }
-    if (st == FLOWCAL_OK && opt->refine && opt->model != FLOWCAL_MODEL_KNOWN_FOCAL &&
+    if (w->st == FLOWCAL_OK && opt->refine && opt->model != FLOWCAL_MODEL_KNOWN_FOCAL &&
         undetermined(&w->key, w->sd)) {
-        st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
+        w->st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
     }
-    if (st == FLOWCAL_OK && opt->refine) {
+    if (w->st == FLOWCAL_OK && opt->refine) {
         /* the pair the refined parameters define, back in pixels */
         flowcal_key_to_cw(&w->key, &w->cal);
         flowcal_normalize_matrix(&w->Tc, w->H);
-        flowcal_cw_transform(&w->cal, w->H, cx->T.tau, &w->pix);
-        refined = 1;
+        flowcal_cw_transform(&w->cal, w->H, w->cx.T.tau, &w->pix);
+        w->refined = 1;
     }
+}
+
+/* Stage 8 and the result: the key parameters in pixels, depths and the sign of v,
+ * the pair, the standard deviations, the mask. */
+FLOWCAL_NOINLINE static flowcal_status report(solve_ws *w, flowcal_result *result, uint8_t *inliers,
+                             flowcal_real *depth, flowcal_real *points)
+{
+    const flowcal_ctx *cx = &w->cx;
+    const flowcal_options *opt = &w->opt;
+    const size_t n = cx->n;
+    flowcal_status st = w->st;
     if (st == FLOWCAL_OK) {
         /* f'' = s f, fdot'' = s tau fdot, omega'' = tau omega (time unit tau). */
         w->key.f /= cx->T.s;
@@ -662,30 +724,31 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
             w->key.f = opt->focal; /* exactly as given, not through s and back */
         }
         flowcal_key_to_calibration(&w->key, &w->calib);
-        st = flowcal_reconstruct(flow, n, opt->cx, opt->cy, mask, &w->calib, depth, points);
+        st = flowcal_reconstruct(cx->flow, n, opt->cx, opt->cy, w->mask, &w->calib, depth,
+                                 points);
     }
-    result->samples = samples;
-    result->iterations = iterations;
-    result->refine_iterations = refine_it;
+    result->samples = w->lm.samples;
+    result->iterations = w->iterations;
+    result->refine_iterations = w->refine_it;
     result->model = opt->model;
     result->status = st;
-    if (mask_set) {
+    if (w->mask_set) {
         /* what the robust step found, even when a later stage failed */
-        result->n_inliers = count_marked(mask, n);
-        result->sigma = sigma / cx->T.s;
+        result->n_inliers = count_marked(w->mask, n);
+        result->sigma = w->lm.sigma / cx->T.s;
     }
     if (st != FLOWCAL_OK) {
         return st;
     }
     /* pi(C, W) in pixel coordinates: m' = H m and mdot' = tau H mdot. */
-    if (!refined) {
+    if (!w->refined) {
         flowcal_normalize_matrix(&cx->T, w->H);
         flowcal_cw_transform(&w->cw, w->H, cx->T.tau, &w->pix);
     }
     (void)flowcal_cw_normalize(&w->pix);
     flowcal_cw_to_mat(&w->pix, result->C, result->W);
     result->calib = w->calib;
-    if (refined) {
+    if (w->refined) {
         /* back from the calibration frame as the estimates themselves */
         int j;
         result->f_sigma = scale_sd(w->sd[0], cx->T.s);
@@ -696,9 +759,35 @@ flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
         result->v_dir_sigma = w->sd[5];
     }
     if (inliers != NULL) {
+        size_t i;
         for (i = 0; i < n; i++) {
-            inliers[i] = mask[i];
+            inliers[i] = w->mask[i];
         }
     }
     return FLOWCAL_OK;
+}
+
+flowcal_status flowcal_solve(const flowcal_flow *flow, size_t n,
+                             const flowcal_options *opt_in, void *work, size_t work_size,
+                             flowcal_result *result, uint8_t *inliers,
+                             flowcal_real *depth, flowcal_real *points)
+{
+    solve_ws *w;
+    if (result == NULL) {
+        return FLOWCAL_ERR_BAD_ARG;
+    }
+    w = start(flow, n, opt_in, work, work_size, result);
+    if (w == NULL) {
+        return result->status;
+    }
+    if (!search(w)) {
+        result->status = w->st;
+        return w->st;
+    }
+    fit(w);
+    if (w->robust_ok && w->opt.refine && w->opt.robust) {
+        refine_starts(w);
+    }
+    conclude(w);
+    return report(w, result, inliers, depth, points);
 }
