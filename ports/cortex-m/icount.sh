@@ -47,8 +47,9 @@ cycles >= instructions (roughly 1.2-1.6x for FPU-heavy code with flash wait stat
 
 Data: \`scene_random(&s, seed, 400, 1500, 4)\` from tests/scene.c, 0.1 px noise on x, y,
 u, v, 25% outliers, n = 200; \`flowcal_options_init()\` defaults with cx, cy = truth.
-The per-stage table calls the stages with the same data in the order src/solve.c
-chains them; \`reclassify()\` is static in solve.c, so its share is "solve - sum".
+The per-stage table calls the stages that are library calls with the same data in the
+order src/solve.c chains them; the Tukey refinement runs inside solve.c's static
+stages, so its share is "solve - sum".
 EOF
 
 run_cfg() { # name toolchain real board extra-lib-flags
@@ -90,7 +91,7 @@ run_cfg m7-double-O2 toolchain-cortex-m7.cmake double mps2-an500 "" || rc=1
 echo
 echo "## Summary (n = 200, 25% outliers, 12 scenes)"
 echo
-echo "| config | solve min | median | max | LMedS share (scene 2) | reclassify = 0: median | max | target 1.5M |"
+echo "| config | solve min | median | max | LMedS share (scene 2) | without LO: median | max | target 1.5M |"
 echo "|--------|----------:|-------:|----:|------:|-------:|----:|------|"
 for c in m4f-float-O2 m4f-float-Os m7-double-O2; do
     [ -f "$base-$c/icount.out" ] || continue
@@ -98,7 +99,7 @@ for c in m4f-float-O2 m4f-float-Os m7-double-O2; do
         /^\| flowcal_lmeds / { lm = $4 }
         /^\| flowcal_solve \(inliers; depth, points NULL\)/ { so = $8 }
         /^icount_solve: flowcal_solve n=/ { gsub(/,/, ""); a = $5; b = $7; m = $9 }
-        /^icount_solve: with reclassify = 0/ { gsub(/,/, ""); rb = $9; rm = $11 }
+        /^icount_solve: without LO/ { gsub(/,/, ""); rb = $10; rm = $12 }
         END { printf "| %s | %s | %s | %s | %.0f%% | %s | %s | %s |\n", c, a, b, m,
                      (so > 0 ? 100 * lm / so : 0), rb, rm,
                      (m + 0 <= T ? "met" : sprintf("not met (%.1fx)", m / T)) }' "$base-$c/icount.out"

@@ -7,15 +7,17 @@
  * u, v, 25% outliers, n = 200 (as ports/common/results_dump.c, without its input
  * quantisation). Options: flowcal_options_init() defaults, cx, cy = truth.
  *
- * 1. Per stage, scene ICOUNT_SEED: the stages of flowcal_solve() called one by one
- *    with the same data, in the order src/solve.c chains them (normalise, LMedS,
- *    normalise on the inliers, fit, calibrate, reconstruct). reclassify() is static
- *    in solve.c, so its share (two rounds of distances and at most two refits with
- *    flowcal_fit) appears as "solve - sum of stages".
+ * 1. Per stage, scene ICOUNT_SEED: the stages of flowcal_solve() that are library
+ *    calls, one by one with the same data, in the order src/solve.c chains them
+ *    (normalise, LMedS, normalise on the inliers, the fit with solve.c's 3 IRLS steps,
+ *    the closed form, reconstruct). The Tukey refinement of the key parameters (its
+ *    starts, the standard deviations with the block jackknife, AUTO's choice of
+ *    model) runs inside solve.c's static stages, so its share appears as "solve -
+ *    sum of stages".
  * 2. flowcal_solve() on scenes 1..ICOUNT_SEEDS: instructions, status, samples,
  *    iterations; min / median / max against the target ICOUNT_TARGET; and again with
- *    opt.reclassify = 0 (no LO-RANSAC local optimisation inside LMedS, no final
- *    reclassify-and-refit), to show what that option costs.
+ *    opt.reclassify = 0 (LMedS without its LO-RANSAC local optimisation), to show
+ *    what that costs.
  *
  * Method: t0 = counter; call; t1 = counter. Under -icount shift=6 one instruction is
  * 64 ns of virtual time and one counter tick 40 ns, so insns = round(ticks * 40 / 64)
@@ -197,7 +199,7 @@ int main(void)
     cw = lm.cw;
     cx.T = T;
     cx.kappa2 = kappa2;
-    MEASURE(e, st = flowcal_fit(&cx, g_mask, opt.max_iterations, &cw, &iterations));
+    MEASURE(e, st = flowcal_fit(&cx, g_mask, 3u, &cw, &iterations)); /* FIT_STEPS */
     if (st != FLOWCAL_OK) {
         goto stage_failed;
     }
@@ -239,7 +241,7 @@ int main(void)
     row("sum of the stages", sum, "");
     row("flowcal_solve (inliers; depth, points NULL)", i_solve, "");
     row("solve - sum of stages", i_solve > sum ? i_solve - sum : 0u,
-        "reclassify (distances; refit only if the mask changes), checks");
+        "the Tukey refinement (starts, deviations, AUTO), checks");
     row("flowcal_solve (inliers, depth, points)", i_solve_out, "");
 
     /* ---- 1b. the primitives LMedS and the fits are made of, same scene ---- */
@@ -293,7 +295,7 @@ int main(void)
     /* ---- 2. flowcal_solve on several scenes ---- */
     printf("\nflowcal_solve (inliers; depth, points NULL), scenes 1..%lu:\n\n",
            (unsigned long)ICOUNT_SEEDS);
-    printf("| seed | status | samples | iterations | insns | with reclassify = 0: status | "
+    printf("| seed | status | samples | iterations | insns | without LO (reclassify = 0): status | "
            "samples | insns |\n");
     printf("|-----:|--------|--------:|-----------:|------:|--------|--------:|------:|\n");
     for (seed = 1; seed <= ICOUNT_SEEDS; seed++) {
@@ -307,7 +309,7 @@ int main(void)
                flowcal_status_str(st), (unsigned long)res.samples,
                (unsigned long)res.iterations, (unsigned long)a);
         tot[n_ok] = a;
-        /* without LO-RANSAC in LMedS and without the final reclassify-refit */
+        /* LMedS without its LO-RANSAC local optimisation */
         opt.reclassify = 0;
         MEASURE(a, st = flowcal_solve(g_flow, n, &opt, g_work, sizeof g_work, &res, g_inl,
                                       NULL, NULL));
@@ -322,7 +324,7 @@ int main(void)
            ICOUNT_N, (unsigned long)tot[0], (unsigned long)tot[n_ok / 2u],
            (unsigned long)tot[n_ok - 1u], (unsigned long)ICOUNT_TARGET,
            tot[n_ok - 1u] <= ICOUNT_TARGET ? "met" : "NOT met");
-    printf("icount_solve: with reclassify = 0: min %lu, median %lu, max %lu instructions; "
+    printf("icount_solve: without LO (reclassify = 0): min %lu, median %lu, max %lu instructions; "
            "target: %s\n",
            (unsigned long)tot_norc[0], (unsigned long)tot_norc[n_ok / 2u],
            (unsigned long)tot_norc[n_ok - 1u],
