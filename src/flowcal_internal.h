@@ -519,8 +519,8 @@ void flowcal_key_to_cw(const flowcal_key *key, flowcal_cw *cw);
  * flowcal_solve()'s frame, nor a copy in flowcal_refine()'s, under every stage
  * (issue 13). Inputs: the samples, the mask of those in use (bit 0; all when NULL),
  * the frame, the square root of the noise ratio squared, Tukey's c^2 (0: least
- * squares), the model, the tolerance, the step limit. Outputs: the final cost and the
- * steps taken. newton, count, step, D and cw are flowcal_refine()'s own (evaluate()'s
+ * squares), the model, the tolerance, the step limit. Outputs: the final cost, the
+ * samples in it with a positive weight and the steps taken. newton, count, step, D and cw are flowcal_refine()'s own (evaluate()'s
  * state). */
 typedef struct flowcal_refine_args {
     const flowcal_flow *flow;
@@ -535,6 +535,7 @@ typedef struct flowcal_refine_args {
     flowcal_cw *cw;   /* the pair at evaluate()'s k, in the workspace */
     flowcal_real tol;
     flowcal_real cost; /* out */
+    size_t used;       /* out: the samples with a positive weight there */
     uint32_t max_iterations;
     uint32_t iterations; /* out */
 } flowcal_refine_args;

@@ -676,6 +676,7 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
     }
     p->iterations = it;
     p->cost = cost;
+    p->used = used;
     if (sd != NULL) {
         /* Covariance s^2 H^-1 of the least-squares fit, with the residual variance s^2
          * from the cost (2 cost = sum d^2) over the degrees of freedom left. Held

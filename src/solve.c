@@ -126,6 +126,7 @@ typedef struct solve_ws {
     flowcal_real ks2, c2_lm;  /* the noise ratio squared in Tc; the refinement's c^2 */
     flowcal_status st;        /* the last stage's */
     uint32_t iterations, refine_it;
+    size_t used_lm;           /* the samples the winning start keeps within its cutoff */
     int mask_set, refined, robust_ok, auto_model;
 } solve_ws;
 
@@ -134,14 +135,14 @@ typedef struct solve_ws {
  * problem's 4 and the stages' 2 included), the options are sizeof(flowcal_options),
  * and FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size hold the context's pointers
  * and counts (6), LMedS's sample count, the refinements' problem's pointers and counts
- * (12), the stages' arrays, status, counts and flags (9 words of 4 bytes) and the
- * padding the compiler puts around them: up to 32 words on the ABIs built here (the
+ * (13), the stages' arrays, status, counts and flags (10 words of 4 bytes) and the
+ * padding the compiler puts around them: up to 34 words on the ABIs built here (the
  * Cortex-M7 double build, where a real is aligned to 8 and a pointer is 4). So the
  * check is a bound, not an equality: an ABI that pads more fails it, at compile time.
  * The lower bound (the non-real members without padding) keeps the count of reals
  * exact where nothing pads (Cortex-M4F float: it is an equality there). */
 #define SOLVE_NONREAL_BYTES \
-    (11u * sizeof(void *) + 4u * sizeof(size_t) + sizeof(flowcal_weighting) + \
+    (11u * sizeof(void *) + 6u * sizeof(size_t) + sizeof(flowcal_weighting) + \
      sizeof(flowcal_model) + 5u * sizeof(int) + 5u * sizeof(uint32_t) + \
      sizeof(flowcal_status))
 #define SOLVE_REAL_BYTES \
@@ -324,11 +325,13 @@ static size_t behind(const flowcal_flow *flow, size_t n, const uint8_t *mask,
  * fdot = 0). Returns 1 with the constant-focal answer in *kz (refined as the zooming
  * one was: c2 > 0 Tukey over all samples, c2 = 0 least squares on the mask).
  */
-static int choose_fixed(flowcal_refine_args *ra, const uint8_t *mask,
-                        const flowcal_options *opt, flowcal_real c2, const flowcal_key *key,
-                        const flowcal_real sd[6], flowcal_key *kz, uint32_t *iterations,
-                        flowcal_scratch *ws)
+static int choose_fixed(solve_ws *w)
 {
+    flowcal_refine_args *ra = &w->ra;
+    const uint8_t *mask = w->mask;
+    const flowcal_key *key = &w->key;
+    const flowcal_real *sd = w->sd, c2 = w->c2_lm;
+    flowcal_key *kz = &w->kz;
     const flowcal_flow *flow = ra->flow;
     const size_t n = ra->n;
     const flowcal_norm *Tc = ra->Tc;
@@ -352,12 +355,21 @@ static int choose_fixed(flowcal_refine_args *ra, const uint8_t *mask,
     ra->use = (c2 > 0) ? NULL : mask;
     ra->c2 = c2;
     ra->model = FLOWCAL_MODEL_FIXED_FOCAL;
-    ra->max_iterations = opt->max_iterations;
+    ra->max_iterations = w->opt.max_iterations;
     ra->iterations = 0;
-    if (used <= 7u || flowcal_refine(ra, kz, NULL, &ws->refine) != FLOWCAL_OK) {
+    if (used <= 7u || flowcal_refine(ra, kz, NULL, &w->cx.ws->refine) != FLOWCAL_OK) {
         return 0; /* the zooming answer stands */
     }
-    *iterations += ra->iterations;
+    w->refine_it += ra->iterations;
+    if (c2 > 0 && 2u * ra->used < w->used_lm) {
+        /* A constant focal length that keeps under half the samples the zoom keeps
+         * within the same Tukey cutoff does not describe this flow, whatever the test
+         * of fdot says (which a weak fdot, as forward motion makes it, passes). On the
+         * bench's zooming scenes such answers came back ok, up to 95 sd off; without
+         * them, of 200 scenes at n = 1000, ok answers over 10 sd off 7 -> 3 and over
+         * 50% off 15 -> 11 (NOTES-DEV decision 47); no real flow changes. */
+        return 0;
+    }
     return test || back > behind(flow, n, mask, Tc, kz) + slack;
 }
 
@@ -496,6 +508,7 @@ FLOWCAL_NOINLINE static solve_ws *start(const flowcal_flow *flow, size_t n, cons
     w->mask_set = 0;
     w->refined = 0;
     w->robust_ok = 0;
+    w->used_lm = 0;
     return w;
 }
 
@@ -611,6 +624,7 @@ FLOWCAL_NOINLINE static void refine_starts(solve_ws *w)
         have1 = refine_start(&w->ra, opt, opt->max_iterations, c2, &w->key, cx->ws) ==
                 FLOWCAL_OK;
         cost = w->ra.cost;
+        w->used_lm = w->ra.used;
         w->refine_it = w->ra.iterations;
     }
     if (have1) {
@@ -655,6 +669,7 @@ FLOWCAL_NOINLINE static void refine_starts(solve_ws *w)
     if (have2) {
         w->key = w->k2;
         w->refine_it = it2;
+        w->used_lm = w->ra.used;
     }
     if (have1 || have2) {
         w->st = FLOWCAL_OK;
@@ -681,8 +696,7 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
         it = w->ra.iterations;
         w->refine_it += it;
         if (w->st == FLOWCAL_OK && w->auto_model &&
-            choose_fixed(&w->ra, w->mask, opt, w->c2_lm, &w->key, w->sd, &w->kz,
-                         &w->refine_it, w->cx.ws)) {
+            choose_fixed(w)) {
             opt->model = FLOWCAL_MODEL_FIXED_FOCAL;
             w->key = w->kz;
             /* as the counter it was: a refinement that stops at once leaves it */

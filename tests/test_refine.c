@@ -574,6 +574,47 @@ static void test_many_samples(void **state)
     assert_true(in_f >= 0.5 * count && in3 >= 0.9 * count);
 }
 
+/*
+ * AUTO on zooming scenes with many samples and outliers (n = 1000, 25% outliers, the
+ * bench's scenes: tests/scene.c scene_random(), fdot 1% of f per frame): an `ok` with a
+ * constant focal length that its Tukey refinement fits to under half the samples the
+ * zoom fits is no answer (solve.c choose_fixed(), NOTES-DEV decision 47). Measured over
+ * these 200 scenes, ok answers more than 10 f_sigma from the truth: double 7 without
+ * that check, 3 with it; float 3 and 2. Bound 4: the double build fails without it.
+ */
+#define NA 1000
+static flowcal_flow g_flow_a[NA];
+static unsigned char g_work_a[FLOWCAL_WORKSPACE_SIZE(NA)];
+
+static void test_auto_zoom_outliers(void **state)
+{
+    int seed, far = 0, ok = 0;
+    (void)state;
+    for (seed = 1; seed <= 200; seed++) {
+        scene s;
+        flowcal_options opt;
+        flowcal_result r;
+        scene_random(&s, (uint64_t)seed, 400, 1500, 4);
+        s.noise_pos = 0.1;
+        s.noise_vel = 0.1;
+        s.outlier_frac = 0.25;
+        scene_flow(&s, NA, g_flow_a, NULL, NULL);
+        flowcal_options_init(&opt);
+        opt.cx = (flowcal_real)s.cx;
+        opt.cy = (flowcal_real)s.cy;
+        if (flowcal_solve(g_flow_a, NA, &opt, g_work_a, sizeof g_work_a, &r, NULL, NULL,
+                          NULL) != FLOWCAL_OK) {
+            continue;
+        }
+        ok++;
+        far += fabs((double)r.calib.f - s.f) > 10 * (double)r.f_sigma;
+    }
+    print_message("n = %d, 25%% outliers, zooming: %d ok of 200, %d of them over 10 "
+                  "f_sigma from the truth\n", NA, ok, far);
+    assert_true(far <= 4);
+    assert_true(ok >= 170);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -589,6 +630,7 @@ int main(void)
         cmocka_unit_test(test_fusion),
         cmocka_unit_test(test_fusion_restart_and_input),
         cmocka_unit_test(test_many_samples),
+        cmocka_unit_test(test_auto_zoom_outliers),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
