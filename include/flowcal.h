@@ -260,7 +260,7 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  * or, with a rolling shutter (opt.line_delay != 0), FLOWCAL_WORKSPACE_SIZE_RS(200),
  * which is enough for every option. The fixed part is 256 bytes (room to align),
  * the pipeline's fixed-size arrays and structs (normal equations, factors, eigen
- * arrays, the starts' estimates: FLOWCAL_WORKSPACE_SCRATCH_REALS reals, 3.1 KB in
+ * arrays, the starts' estimates: FLOWCAL_WORKSPACE_SCRATCH_REALS reals, 3.5 KB in
  * float; a copy of the options; FLOWCAL_WORKSPACE_STATE_WORDS pointer-sized words
  * for the stages' shared context; all kept here rather than on the stack) and what
  * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for

@@ -20,7 +20,8 @@
  *   5. closed form of §5, or the focal grid (25 passes)  0.9 M / 4.5 M
  *   6. Tukey Levenberg-Marquardt over all samples from   1.5 M / 13.2 M
  *      the robust start and (5 iterations, more only if it is winning) the plain
- *      one, in epipole coordinates, Newton's Hessian near the minimum; the mask at
+ *      one, in epipole coordinates, Newton's Hessian near the minimum (from 2048
+ *      samples, the steps far from it on 1024 of them: decision 45); the mask at
  *      inlier_k sigma; the normal equations on the mask and the 3 x 3 block
  *      jackknife for the standard deviations (refine.c, uncertainty.c: +0.3 M / +1.4 M
  *      of the totals at 8de6e16, 10 cheap passes and one Jacobian per sample)
@@ -30,10 +31,15 @@
  *   8. reconstruct: depths and the sign of v (§6)        1 pass
  *
  * The per-stage figures are from 8de6e16 (BENCHMARKS.md has today's, from bench/run.sh);
- * the totals at the end of session 6 (bench --callgrind-one, seeds 1..7) 4.64 M / 11.3 M
- * with AUTO (8.5 M / 34.8 M at 8de6e16, 23.6 M / 114.5 M at cbff415). Since 8de6e16 the
- * plain start (4) is skipped when the first start finds gross outliers (NOTES-DEV
- * decision 42).
+ * the totals in session 7 (bench --callgrind-one, seeds 1..7) 4.50 M / 10.6 M with AUTO
+ * (4.64 M / 11.3 M at the end of session 6, 8.5 M / 34.8 M at 8de6e16, 23.6 M / 114.5 M
+ * at cbff415). Since 8de6e16 the plain start (4) is skipped when the first start finds
+ * gross outliers (NOTES-DEV decision 42).
+ *
+ * flowcal_solve() at the end of this file is the driver: start(), search() (0-3),
+ * fit() (4-5), refine_starts() (6), conclude() (7), report() (8 and the result), each
+ * a function of the workspace's solve_ws, so that only one stage's frame is on the
+ * stack at a time (decision 46).
  */
 #include "flowcal_internal.h"
 
