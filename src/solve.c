@@ -643,9 +643,7 @@ FLOWCAL_NOINLINE static void refine_starts(solve_ws *w)
          * lost its basin, and on realbench (--fixed-focal) the plain one rescued it at
          * 4-22% within the cutoff; its other wins there were all at 84% or more
          * (NOTES-DEV decision 42). */
-        size_t kept;
-        flowcal_key_to_cw(&w->key, &w->kc);
-        kept = flowcal_classify(flow, n, &w->Tc, &w->kc, w->ks2, c2, w->scratch, NULL);
+        const size_t kept = w->used_lm; /* within the cutoff at the first start's end */
         plain = n - kept <= n / 5u || kept < n / 2u;
     }
     have2 = plain && flowcal_fit(cx, NULL, FIT_STEPS, &w->all, &it2) == FLOWCAL_OK &&
