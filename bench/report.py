@@ -97,11 +97,12 @@ def icounts(results):
 
 
 def solve_times(text):
-    """{n: microseconds per point} from flowcal_solve_time's lines."""
-    t = {}
+    """{n: microseconds per point} from flowcal_solve_time's lines: the median of the
+    runs of each n (bench/run.sh makes 3: one run on a shared machine varies by 5-10%)."""
+    runs = {}
     for m in re.finditer(r'n = (\d+): ([\d.]+) us per point', text or ''):
-        t[int(m.group(1))] = float(m.group(2))
-    return t
+        runs.setdefault(int(m.group(1)), []).append(float(m.group(2)))
+    return {n: sorted(v)[len(v) // 2] for n, v in runs.items()}
 
 
 def md_tables(text):
@@ -225,7 +226,7 @@ def main():
     for n in (1000, 10000):
         t = times.get(n)
         p('| host ≤ 1.0 µs per point at n = %d | %s | %s |'
-          % (n, '%.2f µs (CPU time)' % t if t else 'not run', met(t is not None and t <= 1)))
+          % (n, '%.2f µs (CPU time, median of 3 runs of 20 scenes)' % t if t else 'not run', met(t is not None and t <= 1)))
     if times:
         # flat: the largest per-point cost from 10^3 to 10^5 within 1.5x the smallest
         big = [times[k] for k in times if 1000 <= k <= 100000]

@@ -19,9 +19,11 @@ cmake --build build-bench -j2 >/dev/null
 ./build-bench/flowcal_bench_eigenpipe > "$OUT/bench_eigenpipe.md"
 # CPU time per point of the robust solve (issue 13's host target), the same 20 scenes
 # at every n (4 at n >= 10^4 while a solve there took seconds: one slow scene of the 4,
-# scene 3, then moved the mean by a third)
+# scene 3, then moved the mean by a third); 3 runs of each, report.py takes the median
 for n in 200 1000 10000 100000; do
-  ./build-bench/flowcal_solve_time $n 20
+  for run in 1 2 3; do
+    ./build-bench/flowcal_solve_time $n 20
+  done
 done > "$OUT/solve_time.txt"
 # instruction counts of one robust solve, 25% outliers, seeds 1..7, n = 200 and 1000
 for n in 200 1000; do
