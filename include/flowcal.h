@@ -131,8 +131,10 @@ typedef enum flowcal_model {
                                        not fix fdot (zoom and forward motion explain
                                        the same radial flow) fdot = 0 is assumed: a
                                        zooming lens then needs FREE, which answers
-                                       focal_undetermined there. result->model says
-                                       which */
+                                       focal_undetermined there. If fdot = 0 fits
+                                       under half the samples the zoom fits, neither
+                                       answers: focal_undetermined. result->model
+                                       says which */
 } flowcal_model;
 
 /* Options. Always start from flowcal_options_init(), then change what you need. */

@@ -328,8 +328,9 @@ static size_t behind(const flowcal_flow *flow, size_t n, const uint8_t *mask,
  * more inliers behind it than the constant focal length does (beyond 2% + 2, for
  * distant points whose depth sign is noise) is not taken either (measured on TUM
  * fr1/desk: 38 of 191 inliers behind for such an answer, v 171 degrees off; 0 with
- * fdot = 0). Returns 1 with the constant-focal answer in *kz (refined as the zooming
- * one was: c2 > 0 Tukey over all samples, c2 = 0 least squares on the mask).
+ * fdot = 0). Returns 1 with the constant-focal answer in w->kz (refined as the
+ * zooming one was: c2 > 0 Tukey over all samples, c2 = 0 least squares on the mask),
+ * 0 when the zoom stands, -1 when neither model answers.
  */
 static int choose_fixed(solve_ws *w)
 {
@@ -369,12 +370,13 @@ static int choose_fixed(solve_ws *w)
     w->refine_it += ra->iterations;
     if (c2 > 0 && 2u * ra->used < w->used_lm) {
         /* A constant focal length that keeps under half the samples the zoom keeps
-         * within the same Tukey cutoff does not describe this flow, whatever the test
-         * of fdot says (which a weak fdot, as forward motion makes it, passes). On the
-         * bench's zooming scenes such answers came back ok, up to 95 sd off; without
-         * them, of 200 scenes at n = 1000, ok answers over 10 sd off 7 -> 3 and over
-         * 50% off 15 -> 11 (NOTES-DEV decision 47); no real flow changes. */
-        return 0;
+         * within the same Tukey cutoff does not describe this flow, and the zoom
+         * either does not fix fdot (the test passed: a weak fdot, as forward motion
+         * makes it) or puts the scene behind the camera: neither model answers, f is
+         * undetermined. On the bench's zooming scenes the fixed answer came back ok,
+         * up to 95 sd off; of 200 scenes at n = 1000, ok answers over 10 sd off
+         * 7 -> 3, over 50% off 15 -> 11 (NOTES-DEV decision 47). */
+        return -1;
     }
     return test || back > behind(flow, n, mask, Tc, kz) + slack;
 }
@@ -695,12 +697,15 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
     flowcal_options *opt = &w->opt;
     if (w->st == FLOWCAL_OK && opt->refine) {
         uint32_t it;
+        int fixed;
         w->ra.iterations = 0;
         w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
         it = w->ra.iterations;
         w->refine_it += it;
-        if (w->st == FLOWCAL_OK && w->auto_model &&
-            choose_fixed(w)) {
+        fixed = (w->st == FLOWCAL_OK && w->auto_model) ? choose_fixed(w) : 0;
+        if (fixed < 0) {
+            w->st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
+        } else if (fixed) {
             opt->model = FLOWCAL_MODEL_FIXED_FOCAL;
             w->key = w->kz;
             /* as the counter it was: a refinement that stops at once leaves it */

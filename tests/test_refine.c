@@ -576,9 +576,10 @@ static void test_many_samples(void **state)
 
 /*
  * AUTO on zooming scenes with many samples and outliers (n = 1000, 25% outliers, the
- * bench's scenes: tests/scene.c scene_random(), fdot 1% of f per frame): an `ok` with a
- * constant focal length that its Tukey refinement fits to under half the samples the
- * zoom fits is no answer (solve.c choose_fixed(), NOTES-DEV decision 47). Measured over
+ * bench's scenes: tests/scene.c scene_random(), fdot 1% of f per frame): a constant
+ * focal length that its Tukey refinement fits to under half the samples the zoom fits
+ * is no answer, and the zoom's undetermined fdot none either (solve.c choose_fixed(),
+ * NOTES-DEV decision 47: focal_undetermined). Measured over
  * these 200 scenes, ok answers more than 10 f_sigma from the truth: double 7 without
  * that check, 3 with it; float 3 and 2. Bound 4: the double build fails without it.
  */
