@@ -873,8 +873,11 @@ void flowcal_refine_sample_sums(const flowcal_real m[2], const flowcal_real md[2
     /* J stays local: the sums into H would otherwise reload it after every store
      * (measured +1% instructions per solve on the M4F with it in the workspace) */
     flowcal_real J[NP];
+    int a;
     sample_jacobian(m, md, gr, sq, d, kap, D, J);
-    gradient(g, NULL, J, FLOWCAL_R(1), d);
+    for (a = 0; a < NP; a++) {
+        g[a] += J[a] * d;
+    }
     accumulate(H, J, FLOWCAL_R(1));
 }
 
