@@ -212,14 +212,6 @@ static void run_solve_full(void *p)
 }
 
 /* A noisy scene with outliers, as the brief sets it. */
-static void make_scene(scene *s, uint64_t seed, double noise, double out_frac)
-{
-    scene_random(s, seed, 400, 1500, 4);
-    s->noise_pos = noise;
-    s->noise_vel = noise;
-    s->outlier_frac = out_frac;
-}
-
 static void ctx_alloc(stage_ctx *c, size_t n)
 {
     memset(c, 0, sizeof *c);
@@ -349,7 +341,7 @@ static void bench_stages(void)
         for (seed = 1; seed <= 40 && !prepared; seed++) {
             /* n = 8 with 25% outliers leaves 6 inliers, fewer than the fit needs:
              * there the stage inputs come from an outlier-free scene (seeds 21..40) */
-            make_scene(&s, (uint64_t)seed, 0.1, seed <= 20 ? 0.25 : 0.0);
+            scene_bench(&s, (uint64_t)seed, 0.1, seed <= 20 ? 0.25 : 0.0);
             scene_flow(&s, n, flow, NULL, NULL);
             if (ctx_prepare(&c, flow, &s) == 0) {
                 prepared = 1;
@@ -372,7 +364,7 @@ static void bench_stages(void)
         for (seed = 0; seed < N_SEEDS; seed++) {
             flowcal_result res;
             flowcal_status st;
-            make_scene(&s, (uint64_t)(seed + 1), 0.1, 0.25);
+            scene_bench(&s, (uint64_t)(seed + 1), 0.1, 0.25);
             scene_flow(&s, n, flow, NULL, NULL);
             c.flow = flow;
             flowcal_options_init(&c.opt);
@@ -612,7 +604,7 @@ static void fill_matrices(eig_ctx *c, int kind)
         scene s;
         ctx_alloc(&sc, n);
         for (i = 1; got < N_MATS && i < 4 * N_MATS; i++) {
-            make_scene(&s, (uint64_t)i, 0.1, 0.0);
+            scene_bench(&s, (uint64_t)i, 0.1, 0.0);
             scene_flow(&s, n, flow, NULL, NULL);
             if (ctx_prepare(&sc, flow, &s) != 0) {
                 continue;
@@ -771,7 +763,7 @@ static void accuracy(int n_seeds)
                 flowcal_options opt;
                 flowcal_result res;
                 scene s;
-                make_scene(&s, (uint64_t)seed, 0.1, outs[o]);
+                scene_bench(&s, (uint64_t)seed, 0.1, outs[o]);
                 scene_flow(&s, n, flow, NULL, NULL);
                 flowcal_options_init(&opt);
                 opt.cx = (flowcal_real)s.cx;
@@ -814,7 +806,7 @@ static int callgrind_one(size_t n, uint64_t seed)
     flowcal_result res;
     flowcal_status st;
     scene s;
-    make_scene(&s, seed, 0.1, 0.25);
+    scene_bench(&s, seed, 0.1, 0.25);
     scene_flow(&s, n, flow, NULL, NULL);
     flowcal_options_init(&opt);
     opt.cx = (flowcal_real)s.cx;

@@ -37,10 +37,7 @@ int main(int argc, char **argv)
         flowcal_options opt;
         flowcal_result res;
         double t0;
-        scene_random(&s, (uint64_t)k, 400, 1500, 4);
-        s.noise_pos = 0.1;
-        s.noise_vel = 0.1;
-        s.outlier_frac = 0.25;
+        scene_bench(&s, (uint64_t)k, 0.1, 0.25);
         scene_flow(&s, n, flow, NULL, NULL);
         flowcal_options_init(&opt);
         opt.cx = (flowcal_real)s.cx;

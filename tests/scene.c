@@ -38,6 +38,14 @@ static void unit_random(uint64_t *st, double out[3])
     out[2] /= n;
 }
 
+void scene_bench(scene *s, uint64_t seed, double noise, double out_frac)
+{
+    scene_random(s, seed, 400, 1500, 4);
+    s->noise_pos = noise;
+    s->noise_vel = noise;
+    s->outlier_frac = out_frac;
+}
+
 void scene_random(scene *s, uint64_t seed, double fmin, double fmax, double flow_px)
 {
     uint64_t st = seed * 0x2545F4914F6CDD1Dull + 7u;

@@ -34,6 +34,11 @@ typedef struct scene {
  * tools/peers/test_peers.py): a change here goes there too. */
 void scene_random(scene *s, uint64_t seed, double fmin, double fmax, double flow_px);
 
+/* The bench's scenes (bench/, ports/cortex-m/icount_solve.c, the large-n tests of
+ * test_refine.c): scene_random(s, seed, 400, 1500, 4) with `noise` px on positions and
+ * velocities and a share out_frac of outliers. */
+void scene_bench(scene *s, uint64_t seed, double noise, double out_frac);
+
 /* n samples of s into flow; the true depth Z (with |v| = 1) into depth (may be NULL),
  * and 1 for an outlier into outlier (may be NULL). Deterministic in s->seed. */
 void scene_flow(const scene *s, size_t n, flowcal_flow *flow, double *depth,

@@ -595,10 +595,7 @@ static void test_auto_zoom_outliers(void **state)
         scene s;
         flowcal_options opt;
         flowcal_result r;
-        scene_random(&s, (uint64_t)seed, 400, 1500, 4);
-        s.noise_pos = 0.1;
-        s.noise_vel = 0.1;
-        s.outlier_frac = 0.25;
+        scene_bench(&s, (uint64_t)seed, 0.1, 0.25);
         scene_flow(&s, NA, g_flow_a, NULL, NULL);
         flowcal_options_init(&opt);
         opt.cx = (flowcal_real)s.cx;

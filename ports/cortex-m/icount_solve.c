@@ -99,10 +99,7 @@ __attribute__((noinline)) static void distances(const flowcal_norm *T, const flo
 
 static void make_scene(uint64_t seed, scene *s)
 {
-    scene_random(s, seed, 400, 1500, 4);
-    s->noise_pos = 0.1;
-    s->noise_vel = 0.1;
-    s->outlier_frac = 0.25;
+    scene_bench(s, seed, 0.1, 0.25);
     scene_flow(s, ICOUNT_N, g_flow, NULL, NULL);
 }
 
