@@ -438,7 +438,7 @@ flowcal_real flowcal_masked_sigma(const flowcal_flow *flow, size_t n, const flow
                                   const uint8_t *mask, flowcal_real *d);
 /* mask = the samples whose squared Sampson distance to cw is within thr2 (d gets the
  * distances), unless that would leave fewer than FLOWCAL_MIN_POINTS: then the mask
- * stands. Returns how many are within thr2; mask may be NULL to count only. */
+ * stands. Returns how many are within thr2. */
 size_t flowcal_classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                         const flowcal_cw *cw, flowcal_real kappa2, flowcal_real thr2,
                         flowcal_real *d, uint8_t *mask);

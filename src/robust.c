@@ -123,7 +123,7 @@ flowcal_real flowcal_masked_sigma(const flowcal_flow *flow, size_t n, const flow
 }
 
 /* mask = the samples within thr2 of cw, unless that would leave fewer than
- * FLOWCAL_MIN_POINTS (then the mask stands); mask NULL: only count them. */
+ * FLOWCAL_MIN_POINTS (then the mask stands). */
 size_t flowcal_classify(const flowcal_flow *flow, size_t n, const flowcal_norm *T,
                         const flowcal_cw *cw, flowcal_real kappa2, flowcal_real thr2,
                         flowcal_real *d, uint8_t *mask)
@@ -135,7 +135,7 @@ size_t flowcal_classify(const flowcal_flow *flow, size_t n, const flowcal_norm *
         d[i] = flowcal_distance2(cw, FLOWCAL_W_SAMPSON, kappa2, m, md);
         kept += (d[i] <= thr2) ? 1u : 0u;
     }
-    if (mask != NULL && kept >= FLOWCAL_MIN_POINTS) {
+    if (kept >= FLOWCAL_MIN_POINTS) {
         for (i = 0; i < n; i++) {
             mask[i] = (d[i] <= thr2) ? 1u : 0u;
         }
