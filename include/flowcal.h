@@ -133,7 +133,12 @@ typedef enum flowcal_model {
                                        zooming lens then needs FREE, which answers
                                        focal_undetermined there. If fdot = 0 fits
                                        under half the samples the zoom fits, neither
-                                       answers: focal_undetermined. result->model
+                                       answers: focal_undetermined. f_sigma then
+                                       also holds the doubt between the two models
+                                       (how far f moves with fdot, beyond noise,
+                                       where the jackknife sees model error), so a
+                                       zoom that forward motion absorbs at another f
+                                       can end focal_undetermined. result->model
                                        says which */
 } flowcal_model;
 
@@ -267,7 +272,7 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  * for the stages' shared context; all kept here rather than on the stack) and what
  * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
-#define FLOWCAL_WORKSPACE_SCRATCH_REALS 887u
+#define FLOWCAL_WORKSPACE_SCRATCH_REALS 889u
 #define FLOWCAL_WORKSPACE_STATE_WORDS 34u
 #define FLOWCAL_WORKSPACE_FIXED                                                       \
     (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) +                 \

@@ -535,6 +535,8 @@ typedef struct flowcal_refine_args {
     flowcal_cw *cw;   /* the pair at evaluate()'s k, in the workspace */
     flowcal_real tol;
     flowcal_real cost; /* out */
+    flowcal_real cov_f_fdot; /* out, with sd: the covariance of f and fdot (sd's) */
+    flowcal_real var_fdot_h; /* out, with sd: fdot's variance from s^2 H^-1 alone */
     size_t used;       /* out: the samples with a positive weight there */
     uint32_t max_iterations;
     uint32_t iterations; /* out */

@@ -703,6 +703,13 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
                 }
             }
             sd[6] = (!ok && is_free(model, 0)) ? FLOWCAL_REAL_MAX : FLOWCAL_SQRT(v0);
+            v0 = 0;
+            for (a = 0; a < NP; a++) {
+                for (b = 0; b < NP; b++) {
+                    v0 += G[a][1] * cov[a * NP + b] * G[b][1];
+                }
+            }
+            p->var_fdot_h = ok ? v0 : FLOWCAL_REAL_MAX;
         }
         if (ok) {
             /* s^2 H^-1 is the spread under independent noise of one size; real flow's
@@ -715,6 +722,17 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
                                         H, g, cov, &ws->jk) < 0) {
                 ok = 0;
             }
+        }
+        {
+            /* f and fdot together, for AUTO's spread between its two models (solve.c) */
+            flowcal_real c01 = 0;
+            int a, b;
+            for (a = 0; a < NP; a++) {
+                for (b = 0; b < NP; b++) {
+                    c01 += G[a][0] * cov[a * NP + b] * G[b][1];
+                }
+            }
+            p->cov_f_fdot = ok ? c01 : FLOWCAL_R(0);
         }
         for (j = 0; j < 7; j++) {
             /* f, fdot, omega and the two tangent angles of v, each a function of the

@@ -382,6 +382,47 @@ static int choose_fixed(solve_ws *w)
 }
 
 /*
+ * AUTO's doubt about its own model, as part of f's spread (issue 14). Model error on
+ * real flow makes a zoom look significant where the lens is fixed (realbench: fdot
+ * 3-17 jackknife sd from 0 on TUM's prime lens, with answers 47-70% off and v in the
+ * wrong basin), and forward motion can absorb a real zoom at another f: one flow
+ * field does not say which model holds, and the two models' f differ. In the zooming
+ * fit (key, sd: its finish; c01 = cov(f, fdot)) the answer with fdot = 0 is, to first
+ * order, f - (c01 / sd_fdot^2) fdot: the models' f differ by Delta = c01 fdot /
+ * sd_fdot^2. Where fdot = 0 holds, Delta is noise of variance c01^2 / sd_fdot^2
+ * (Hausman: the difference of an efficient and a consistent estimator), and what
+ * Delta^2 has beyond that, c01^2 / sd_fdot^2 (z^2 - 1), z = fdot / sd_fdot, is the
+ * doubt. It counts in the share the noise model does not explain: phi = sd_fdot^2 /
+ * (fdot's s^2 H^-1 variance) is 1 where independent noise is all there is (the
+ * synthetic zooms: a zoom the data show is taken as shown) and 2-45 on real flow,
+ * so the weight is 1 - 1/phi. Not when the zoom lowers the cost a hundredfold
+ * (fdot^2 over its s^2 H^-1 variance, per degree of freedom, >= 100: noise-free
+ * flow, where both spreads are rounding and phi is noise). The variance returned,
+ * 0 on average where a model holds, is added to f's whichever model AUTO answers in.
+ * Measured (NOTES-DEV decision 49): TUM plain within 3 sd 83% -> 92%, RS-corrected
+ * 75% -> 90%, wrong basins 4 -> 2 (their answers now focal_undetermined), the
+ * synthetic control unchanged; AUTO on the bench's zooms answers 124 of 200, was 176.
+ */
+static flowcal_real model_spread(const flowcal_key *key, const flowcal_real sd[7],
+                                 const flowcal_refine_args *ra)
+{
+    flowcal_real z2, v, r, phi, c01 = ra->cov_f_fdot;
+    size_t dof = ra->used > 7u ? ra->used - 7u : 1u;
+    if (!(sd[1] > 0) || !(sd[1] < FLOWCAL_REAL_MAX) || !(sd[0] < FLOWCAL_REAL_MAX) ||
+        !(ra->var_fdot_h > 0) || !(ra->var_fdot_h < FLOWCAL_REAL_MAX)) {
+        return FLOWCAL_R(0);
+    }
+    z2 = (key->fdot / sd[1]) * (key->fdot / sd[1]);
+    v = (c01 / sd[1]) * (c01 / sd[1]);
+    r = key->fdot * key->fdot / ra->var_fdot_h / (flowcal_real)dof; /* the zoom's effect */
+    phi = sd[1] * sd[1] / ra->var_fdot_h; /* the jackknife over the noise model */
+    if (!(r < FLOWCAL_R(100)) || !(z2 > FLOWCAL_R(1)) || !(phi > FLOWCAL_R(1))) {
+        return FLOWCAL_R(0);
+    }
+    return (FLOWCAL_R(1) - FLOWCAL_R(1) / phi) * v * (z2 - FLOWCAL_R(1));
+}
+
+/*
  * Whether the refined answer (key, sd: flowcal_refine()'s) leaves f undetermined.
  * The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
  * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
@@ -698,10 +739,14 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
     if (w->st == FLOWCAL_OK && opt->refine) {
         uint32_t it;
         int fixed;
+        flowcal_real spread = 0;
         w->ra.iterations = 0;
         w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
         it = w->ra.iterations;
         w->refine_it += it;
+        if (w->st == FLOWCAL_OK && w->auto_model) {
+            spread = model_spread(&w->key, w->sd, &w->ra);
+        }
         fixed = (w->st == FLOWCAL_OK && w->auto_model) ? choose_fixed(w) : 0;
         if (fixed < 0) {
             w->st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
@@ -712,6 +757,9 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
             w->ra.iterations = it;
             w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
             w->refine_it += w->ra.iterations;
+        }
+        if (w->st == FLOWCAL_OK && spread > 0 && w->sd[0] < FLOWCAL_REAL_MAX) {
+            w->sd[0] = FLOWCAL_SQRT(w->sd[0] * w->sd[0] + spread);
         }
     }
     if (w->st == FLOWCAL_OK && opt->refine && opt->model != FLOWCAL_MODEL_KNOWN_FOCAL &&

@@ -582,6 +582,12 @@ static void test_many_samples(void **state)
  * NOTES-DEV decision 47: focal_undetermined). Measured over
  * these 200 scenes, ok answers more than 10 f_sigma from the truth: double 7 without
  * that check, 3 with it; float 3 and 2. Bound 4: the double build fails without it.
+ * The answers: 176 of 200 before AUTO's f_sigma held its doubt between the models
+ * (solve.c model_spread(), NOTES-DEV decision 49); with it 124 (double) / 128
+ * (float), the others focal_undetermined: on these scenes fdot = 0 moves f by 30-150%
+ * (forward motion absorbs the zoom), and the jackknife's own noise reads as model
+ * error on about half of them. FREE answers 167 here. Bound 110: a doubt that
+ * refuses every such zoom (weight 1, not 1 - 1/phi) answers 90 and fails.
  */
 #define NA 1000
 static flowcal_flow g_flow_a[NA];
@@ -610,7 +616,7 @@ static void test_auto_zoom_outliers(void **state)
     print_message("n = %d, 25%% outliers, zooming: %d ok of 200, %d of them over 10 "
                   "f_sigma from the truth\n", NA, ok, far);
     assert_true(far <= 4);
-    assert_true(ok >= 170);
+    assert_true(ok >= 110);
 }
 
 int main(void)
