@@ -267,12 +267,12 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  * or, with a rolling shutter (opt.line_delay != 0), FLOWCAL_WORKSPACE_SIZE_RS(200),
  * which is enough for every option. The fixed part is 256 bytes (room to align),
  * the pipeline's fixed-size arrays and structs (normal equations, factors, eigen
- * arrays, the starts' estimates: FLOWCAL_WORKSPACE_SCRATCH_REALS reals, 3.5 KB in
+ * arrays, the starts' estimates: FLOWCAL_WORKSPACE_SCRATCH_REALS reals, 4.9 KB in
  * float; a copy of the options; FLOWCAL_WORKSPACE_STATE_WORDS pointer-sized words
  * for the stages' shared context; all kept here rather than on the stack) and what
  * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
-#define FLOWCAL_WORKSPACE_SCRATCH_REALS 889u
+#define FLOWCAL_WORKSPACE_SCRATCH_REALS 1232u
 #define FLOWCAL_WORKSPACE_STATE_WORDS 34u
 #define FLOWCAL_WORKSPACE_FIXED                                                       \
     (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) +                 \

@@ -291,8 +291,9 @@ typedef struct flowcal_est_ws {
 typedef struct flowcal_jk_ws {
     flowcal_real jk[7 * 7];             /* the jackknife covariance */
     flowcal_real mean[7], m2[7 * 7];    /* Welford's running mean and outer products */
-    flowcal_real Hb[3][7 * 7], L[7 * 7]; /* a column's 3 cells: H - H_b; the factor */
-    flowcal_real gb[3][7], filled[3], x[7], dx[7], Hd[7];
+    flowcal_real Hb[9][7 * 7], L[7 * 7]; /* the cells' sums, then H - H_b; the factor */
+    flowcal_real gb[9][7], filled[9], x[7], dx[7], Hd[7];
+    flowcal_real in_use;                /* the samples in use (as a real: no padding) */
     flowcal_cw cw;                      /* the pair at the key */
     flowcal_real lo[2], hi[2], span[2]; /* the samples' box */
     flowcal_real m[2], md[2], gr[4];    /* one sample and its residual's gradient */
@@ -578,22 +579,28 @@ void flowcal_refine_chol_solve(const flowcal_real L[7 * 7], flowcal_real x[7]);
 /* ---- uncertainty.c: standard deviations that include model error ---- */
 
 /*
- * The spatial block jackknife of the least-squares fit over the samples in use (all
- * when NULL) at key: a 3 x 3 grid over their bounding box in the frame of Tc, each
- * cell's deletion as one Gauss-Newton step from key (kappa the noise ratio there, not
- * squared), H and g the normal equations at key over the same samples (c2 = 0).
+ * The least-squares normal equations over the samples args->use marks (all when NULL)
+ * at key, cell by cell of a 3 x 3 grid over their bounding box in the frame of
+ * args->Tc: one pass for the box, one in which each sample is differentiated once
+ * (args->D: the pair's derivative at key, 9 x 7 row-major). Gives H (7 x 7, full), g
+ * and *used (the samples with a distance) over all cells, returns the cost (sum of
+ * d^2 / 2), and keeps the cells' sums in ws for flowcal_block_jackknife(): the
+ * finish's equations and the jackknife's in one pass, not one plus one per column.
+ */
+flowcal_real flowcal_block_sums(const flowcal_refine_args *args, const flowcal_key *key,
+                                flowcal_real H[7 * 7], flowcal_real g[7], size_t *used,
+                                flowcal_jk_ws *ws);
+
+/*
+ * The spatial block jackknife of that fit, from the sums flowcal_block_sums() left in
+ * ws (H, g its totals): each cell's deletion as one Gauss-Newton step from key.
  * Returns 1 with cov (7 x 7, row-major, in the refinement's coordinates, 0 in held
  * rows and columns) the jackknife covariance; 0, cov untouched, when fewer than 6 cells
- * hold samples (the caller keeps s^2 H^-1); -1, cov untouched, when without some cell
- * H is not positive definite (the data without it do not fix theta). D: the pair's
- * derivative over the coordinates at key (9 x 7, row-major; 0 columns for what the
- * model holds), the refinement's, which has just computed it. ws: the arrays, in the
- * workspace.
+ * hold samples or fewer than 28 samples are in use (the caller keeps s^2 H^-1); -1,
+ * cov untouched, when without some cell H is not positive definite (the data without
+ * it do not fix theta).
  */
-int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                            const flowcal_norm *Tc, flowcal_real kappa, flowcal_model model,
-                            const flowcal_key *key, const flowcal_real D[9 * 7],
-                            const flowcal_real H[7 * 7],
+int flowcal_block_jackknife(flowcal_model model, const flowcal_real H[7 * 7],
                             const flowcal_real g[7], flowcal_real cov[7 * 7],
                             flowcal_jk_ws *ws);
 

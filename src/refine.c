@@ -571,7 +571,7 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
     flowcal_real lambda = LAMBDA0;
     size_t used = 0;
     uint32_t it;
-    int j, free_count = 0;
+    int j, free_count = 0, summed;
     p->newton = 0;
     /* Far from the minimum, a step needs no more samples than fix it to a fraction of a
      * standard deviation: with many, the steps run on the first LM_SUB of a scattered
@@ -592,7 +592,11 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
         free_count += is_free(model, j);
     }
     param_derivative(key, model, p->D, &ws->dir);
-    cost = evaluate(p, key, H, Hd, g, &used);
+    /* the finish (no steps, sd wanted): the normal equations cell by cell, which the
+     * jackknife below takes as they are */
+    summed = sd != NULL && p->max_iterations == 0;
+    cost = summed ? flowcal_block_sums(p, key, H, g, &used, &ws->jk)
+                  : evaluate(p, key, H, Hd, g, &used);
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
@@ -674,6 +678,17 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
     if (p->count < p->n) {
         cost = all_samples(p, key, H, Hd, g, &used, ws); /* the step limit, on the subset */
     }
+    if (sd != NULL && !summed) {
+        /* after steps: the equations at the answer, cell by cell, for the jackknife */
+        param_derivative(key, model, p->D, &ws->dir);
+        cost = flowcal_block_sums(p, key, H, g, &used, &ws->jk);
+        summed = 1;
+    }
+    if (summed) {
+        for (j = 0; j < NP; j++) {
+            Hd[j] = H[j * NP + j]; /* the damping's diagonal, as evaluate() gives it */
+        }
+    }
     p->iterations = it;
     p->cost = cost;
     p->used = used;
@@ -717,9 +732,7 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
              * differences), and the block jackknife sees them (uncertainty.c): its
              * covariance of the coordinates replaces cov when the samples fill enough
              * cells; a cell that alone fixes a direction leaves theta undetermined. */
-            param_derivative(key, model, ws->D, &ws->dir);
-            if (flowcal_block_jackknife(p->flow, p->n, p->use, p->Tc, p->kappa, model, key, ws->D,
-                                        H, g, cov, &ws->jk) < 0) {
+            if (flowcal_block_jackknife(model, H, g, cov, &ws->jk) < 0) {
                 ok = 0;
             }
         }

@@ -63,113 +63,61 @@ static int cell_of(const flowcal_real m[2], const flowcal_real lo[2],
     return c[0] * grid + c[1];
 }
 
-/* What the samples in use share: the pair and D at the key, the frame, the box (the
- * arrays in the workspace: issue 13's stack). */
-typedef struct jk_data {
-    const flowcal_flow *flow;
-    size_t n;
-    const uint8_t *use;
-    const flowcal_norm *Tc;
-    flowcal_real kappa;
-    flowcal_model model;
-    const flowcal_cw *cw;
-    const flowcal_real *D;
-    const flowcal_real *lo, *span;
-} jk_data;
-
-/* The jackknife over a grid x grid partition of the box: the covariance cov (as
- * flowcal_block_jackknife()) into cov; returns the number of cells with samples, or
- * -1 when without one of them H - H_b is not positive definite. */
-static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * NP],
-                          const flowcal_real g[NP], flowcal_real cov[NP * NP],
-                          flowcal_jk_ws *ws)
+/* The jackknife from the cells' sums that flowcal_block_sums() left in ws: the
+ * covariance (as flowcal_block_jackknife()) into cov; returns the number of cells with
+ * samples, or -1 when without one of them H - H_b is not positive definite. */
+static int jackknife_cells(flowcal_model model, const flowcal_real H[NP * NP],
+                           const flowcal_real g[NP], flowcal_real cov[NP * NP],
+                           flowcal_jk_ws *ws)
 {
     /* Welford's running mean and sum of outer products: no step is stored */
     flowcal_real *mean = ws->mean, *m2 = ws->m2;
     flowcal_real *L = ws->L, *x = ws->x, *dx = ws->dx, *Hd = ws->Hd;
-    int b, a, j, c0, cells = 0;
-    flowcal_real *filled = ws->filled; /* 1 where a cell of the column has samples */
-    size_t i;
+    int b, a, j, cells = 0;
     for (j = 0; j < NP; j++) {
         mean[j] = 0;
     }
     for (j = 0; j < NP * NP; j++) {
         m2[j] = 0;
     }
-    /* One pass per column of cells, summing its grid cells at once (a pass per cell
-     * cost nine of normalising and placing every sample); the cells are then taken
-     * in the order b = c0 grid + c1, each cell's samples in index order. */
-    for (c0 = 0; c0 < grid; c0++) {
-        for (b = 0; b < grid; b++) {
-            filled[b] = 0;
-            for (j = 0; j < NP * NP; j++) {
-                ws->Hb[b][j] = 0;
+    for (b = 0; b < GRID * GRID; b++) {
+        flowcal_real *Hb = ws->Hb[b], *gb = ws->gb[b];
+        if (!(ws->filled[b] > 0)) {
+            continue;
+        }
+        cells++;
+        /* without the cell: H - H_b, and the step -(H - H_b)^-1 (g - g_b) */
+        for (a = 0; a < NP; a++) {
+            for (j = a; j < NP; j++) {
+                Hb[a * NP + j] = H[a * NP + j] - Hb[a * NP + j];
+                Hb[j * NP + a] = Hb[a * NP + j];
             }
+            x[a] = flowcal_refine_is_free(model, a) ? gb[a] - g[a] : FLOWCAL_R(0);
+            Hd[a] = Hb[a * NP + a];
+        }
+        /* As for s^2 H^-1: a ridge at rounding level when a pivot is not positive
+         * (H - H_b rounds); if the cell still holds a direction alone, the data
+         * without it do not fix theta. */
+        if (!flowcal_refine_cholesky(Hb, Hd, model, FLOWCAL_R(0), L) &&
+            !flowcal_refine_cholesky(Hb, Hd, model, FLOWCAL_R(64) * FLOWCAL_EPS, L)) {
+            return -1;
+        }
+        flowcal_refine_chol_solve(L, x);
+        for (a = 0; a < NP; a++) {
+            dx[a] = x[a] - mean[a];
+            mean[a] += dx[a] / (flowcal_real)cells;
+        }
+        for (a = 0; a < NP; a++) {
             for (j = 0; j < NP; j++) {
-                ws->gb[b][j] = 0;
-            }
-        }
-        for (i = 0; i < p->n; i++) {
-            flowcal_real *m = ws->m, *md = ws->md, *gr = ws->gr, r, gg, sq, d;
-            int c;
-            if (p->use != NULL && (p->use[i] & 1u) == 0) {
-                continue;
-            }
-            flowcal_normalize_point(p->Tc, &p->flow[i], m, md);
-            c = cell_of(m, p->lo, p->span, grid);
-            if (c / grid != c0) {
-                continue;
-            }
-            c -= c0 * grid;
-            flowcal_residual_grad(p->cw, p->kappa, m, md, &r, gr);
-            gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
-            if (!(gg > 0)) {
-                continue; /* not in H either */
-            }
-            sq = FLOWCAL_SQRT(gg);
-            d = r / sq;
-            flowcal_refine_sample_sums(m, md, gr, sq, d, p->kappa, p->D, ws->Hb[c], ws->gb[c]);
-            filled[c] = 1;
-        }
-        for (b = 0; b < grid; b++) {
-            flowcal_real *Hb = ws->Hb[b], *gb = ws->gb[b];
-            if (!(filled[b] > 0)) {
-                continue;
-            }
-            cells++;
-            /* without the cell: H - H_b, and the step -(H - H_b)^-1 (g - g_b) */
-            for (a = 0; a < NP; a++) {
-                for (j = a; j < NP; j++) {
-                    Hb[a * NP + j] = H[a * NP + j] - Hb[a * NP + j];
-                    Hb[j * NP + a] = Hb[a * NP + j];
-                }
-                x[a] = flowcal_refine_is_free(p->model, a) ? gb[a] - g[a] : FLOWCAL_R(0);
-                Hd[a] = Hb[a * NP + a];
-            }
-            /* As for s^2 H^-1: a ridge at rounding level when a pivot is not positive
-             * (H - H_b rounds); if the cell still holds a direction alone, the data
-             * without it do not fix theta. */
-            if (!flowcal_refine_cholesky(Hb, Hd, p->model, FLOWCAL_R(0), L) &&
-                !flowcal_refine_cholesky(Hb, Hd, p->model, FLOWCAL_R(64) * FLOWCAL_EPS, L)) {
-                return -1;
-            }
-            flowcal_refine_chol_solve(L, x);
-            for (a = 0; a < NP; a++) {
-                dx[a] = x[a] - mean[a];
-                mean[a] += dx[a] / (flowcal_real)cells;
-            }
-            for (a = 0; a < NP; a++) {
-                for (j = 0; j < NP; j++) {
-                    m2[a * NP + j] += dx[a] * (x[j] - mean[j]);
-                }
+                m2[a * NP + j] += dx[a] * (x[j] - mean[j]);
             }
         }
     }
     for (a = 0; a < NP; a++) {
         for (j = 0; j < NP; j++) {
             flowcal_real G = (flowcal_real)cells, c = FLOWCAL_R(0);
-            if (cells > 1 && flowcal_refine_is_free(p->model, a) &&
-                flowcal_refine_is_free(p->model, j)) {
+            if (cells > 1 && flowcal_refine_is_free(model, a) &&
+                flowcal_refine_is_free(model, j)) {
                 /* symmetric in exact arithmetic; the mean of the two halves keeps it so */
                 c = (G - FLOWCAL_R(1)) / G * FLOWCAL_R(0.5) * (m2[a * NP + j] + m2[j * NP + a]);
             }
@@ -179,39 +127,26 @@ static int jackknife_grid(const jk_data *p, int grid, const flowcal_real H[NP * 
     return cells;
 }
 
-int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *use,
-                            const flowcal_norm *Tc, flowcal_real kappa, flowcal_model model,
-                            const flowcal_key *key, const flowcal_real D[9 * NP],
-                            const flowcal_real H[NP * NP],
-                            const flowcal_real g[NP], flowcal_real cov[NP * NP],
-                            flowcal_jk_ws *ws)
+flowcal_real flowcal_block_sums(const flowcal_refine_args *p, const flowcal_key *key,
+                                flowcal_real H[NP * NP], flowcal_real g[NP], size_t *used,
+                                flowcal_jk_ws *ws)
 {
-    jk_data p;
-    flowcal_real *hi = ws->hi, *lo = ws->lo, *span = ws->span, *jk = ws->jk;
-    size_t i, used = 0;
-    int a, j, first = 1, cells;
-    p.flow = flow;
-    p.n = n;
-    p.use = use;
-    p.Tc = Tc;
-    p.kappa = kappa;
-    p.model = model;
-    p.lo = lo;
-    p.span = span;
+    flowcal_real *hi = ws->hi, *lo = ws->lo, *span = ws->span, cost = 0;
+    const uint8_t *use = p->use;
+    size_t i, cnt = 0, in = 0;
+    int a, b, j, first = 1;
     for (a = 0; a < 2; a++) {
         lo[a] = 0;
         hi[a] = 0;
     }
     flowcal_key_to_cw(key, &ws->cw);
-    p.cw = &ws->cw;
-    p.D = D;
     /* the box of the samples in use */
-    for (i = 0; i < n; i++) {
+    for (i = 0; i < p->n; i++) {
         flowcal_real *m = ws->m, *md = ws->md;
         if (use != NULL && (use[i] & 1u) == 0) {
             continue;
         }
-        flowcal_normalize_point(Tc, &flow[i], m, md);
+        flowcal_normalize_point(p->Tc, &p->flow[i], m, md);
         for (a = 0; a < 2; a++) {
             if (first || m[a] < lo[a]) {
                 lo[a] = m[a];
@@ -221,13 +156,7 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
             }
         }
         first = 0;
-        used++;
-    }
-    if (used < MIN_SAMPLES) {
-        /* So few samples that deleting a cell can leave fewer than the parameters
-         * (measured: exact flow at n = 8 refused as focal_undetermined under clang
-         * -ffast-math): the caller keeps s^2 H^-1. */
-        return 0;
+        in++;
     }
     for (a = 0; a < 2; a++) {
         span[a] = hi[a] - lo[a];
@@ -235,7 +164,74 @@ int flowcal_block_jackknife(const flowcal_flow *flow, size_t n, const uint8_t *u
             span[a] = FLOWCAL_R(1); /* all in one column (or row): one cell across */
         }
     }
-    cells = jackknife_grid(&p, GRID, H, g, jk, ws);
+    ws->in_use = (flowcal_real)in;
+    for (b = 0; b < GRID * GRID; b++) {
+        ws->filled[b] = 0;
+        for (j = 0; j < NP * NP; j++) {
+            ws->Hb[b][j] = 0;
+        }
+        for (j = 0; j < NP; j++) {
+            ws->gb[b][j] = 0;
+        }
+    }
+    /* each sample's sums into its cell, in index order */
+    for (i = 0; i < p->n; i++) {
+        flowcal_real *m = ws->m, *md = ws->md, *gr = ws->gr, r, gg, sq, d;
+        int c;
+        if (use != NULL && (use[i] & 1u) == 0) {
+            continue;
+        }
+        flowcal_normalize_point(p->Tc, &p->flow[i], m, md);
+        flowcal_residual_grad(&ws->cw, p->kappa, m, md, &r, gr);
+        gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
+        if (!(gg > 0)) {
+            continue; /* no distance defined here */
+        }
+        sq = FLOWCAL_SQRT(gg);
+        d = r / sq;
+        cost += FLOWCAL_R(0.5) * d * d;
+        cnt++;
+        c = cell_of(m, lo, span, GRID);
+        flowcal_refine_sample_sums(m, md, gr, sq, d, p->kappa, p->D, ws->Hb[c], ws->gb[c]);
+        ws->filled[c] = 1;
+    }
+    /* the totals: H (upper triangle, then mirrored) and g, summed over the cells */
+    for (j = 0; j < NP * NP; j++) {
+        H[j] = 0;
+    }
+    for (j = 0; j < NP; j++) {
+        g[j] = 0;
+    }
+    for (b = 0; b < GRID * GRID; b++) {
+        for (a = 0; a < NP; a++) {
+            for (j = a; j < NP; j++) {
+                H[a * NP + j] += ws->Hb[b][a * NP + j];
+            }
+            g[a] += ws->gb[b][a];
+        }
+    }
+    for (a = 0; a < NP; a++) {
+        for (j = 0; j < a; j++) {
+            H[a * NP + j] = H[j * NP + a];
+        }
+    }
+    *used = cnt;
+    return cost;
+}
+
+int flowcal_block_jackknife(flowcal_model model, const flowcal_real H[NP * NP],
+                            const flowcal_real g[NP], flowcal_real cov[NP * NP],
+                            flowcal_jk_ws *ws)
+{
+    flowcal_real *jk = ws->jk;
+    int j, cells;
+    if (ws->in_use < (flowcal_real)MIN_SAMPLES) {
+        /* So few samples that deleting a cell can leave fewer than the parameters
+         * (measured: exact flow at n = 8 refused as focal_undetermined under clang
+         * -ffast-math): the caller keeps s^2 H^-1. */
+        return 0;
+    }
+    cells = jackknife_cells(model, H, g, jk, ws);
     if (cells < 0) {
         return -1;
     }
