@@ -127,6 +127,9 @@ static void report(const char *name, coverage *c)
  *                82% / 81%, median |f err| 11.5% / 11.3%
  *   control:     58 / 60 of 60 answered, within 1 sigma 69% / 68%, within 3 sigma
  *                100% / 98%, median |f err| 1.8% / 1.8%
+ * and since AUTO's sigma holds its doubt between the models (session 8, NOTES-DEV
+ * decision 49): model error 44 / 46 answered, within 3 sigma 89% / 89%; control 57 /
+ * 60, 100% / 98% (within 1 sigma 68% / 68%).
  * The bounds sit two to three binomial standard deviations of a share of ~45 answers
  * (6-8 points) below what was measured, and below what ten blocks of 50 seeds gave
  * (1..500, double: model error 76-95% within 3 sigma, 38-69% within 1 sigma, 34-44
