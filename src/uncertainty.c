@@ -33,16 +33,16 @@
  * On flow that meets the noise model the jackknife agrees with s^2 H^-1 (median ratio
  * 1.1 on the synthetic control), so calibrated answers stay calibrated.
  *
- * Cost: one pass for the bounding box, then one per column of cells in which only that
- * column's samples are differentiated (each sample once in all: one Levenberg-Marquardt
- * pass) and the others cost a cell index; nine 7 x 7 Cholesky solves. No storage per
- * sample; one column's sums.
+ * Cost: one pass for the bounding box, then one in which each sample is differentiated
+ * once into its cell's sums, whose totals are the fit's normal equations too (the
+ * finish needs no pass of its own: NOTES-DEV decision 50); nine 7 x 7 Cholesky solves.
+ * No storage per sample; the nine cells' sums (9 x 56 reals).
  */
 #include "flowcal_internal.h"
 
 #define NP 7               /* refine.c's coordinates: f, fdot, f omega1, f omega2,
                               omega3, two angles of the epipole */
-#define GRID 3             /* cells per side (flowcal_jk_ws holds a column's) */
+#define GRID 3             /* cells per side (flowcal_jk_ws holds all 9 cells' sums) */
 #define MIN_CELLS 6        /* fewer cells with samples: no jackknife (see below) */
 #define MIN_SAMPLES ((size_t)4 * NP) /* fewer samples in use: no jackknife */
 
@@ -127,10 +127,11 @@ static int jackknife_cells(flowcal_model model, const flowcal_real H[NP * NP],
     return cells;
 }
 
-flowcal_real flowcal_block_sums(const flowcal_refine_args *p, const flowcal_key *key,
+flowcal_real flowcal_block_sums(const flowcal_refine_args *args, const flowcal_key *key,
                                 flowcal_real H[NP * NP], flowcal_real g[NP], size_t *used,
                                 flowcal_jk_ws *ws)
 {
+    const flowcal_refine_args *p = args;
     flowcal_real *hi = ws->hi, *lo = ws->lo, *span = ws->span, cost = 0;
     const uint8_t *use = p->use;
     size_t i, cnt = 0, in = 0;
