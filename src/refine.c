@@ -545,6 +545,21 @@ static void covariance(const flowcal_real L[NP * NP], flowcal_model model, flowc
     }
 }
 
+/* G[.][i]^T cov G[.][j]: the covariance of reported quantities i and j (G not const:
+ * C99 does not convert a pointer to arrays to one to const arrays). */
+static flowcal_real quadratic(flowcal_real (*G)[NP], const flowcal_real cov[NP * NP],
+                              int i, int j)
+{
+    flowcal_real v = 0;
+    int a, b;
+    for (a = 0; a < NP; a++) {
+        for (b = 0; b < NP; b++) {
+            v += G[a][i] * cov[a * NP + b] * G[b][j];
+        }
+    }
+    return v;
+}
+
 /* The switch from the subset's steps to Newton's over all samples: the cost and
  * normal equations at key over all of them. */
 static flowcal_real all_samples(problem *p, const flowcal_key *key, flowcal_real *H,
@@ -707,25 +722,11 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
         int ok = cholesky(H, Hd, model, FLOWCAL_R(0), L) ||
                  cholesky(H, Hd, model, FLOWCAL_R(64) * FLOWCAL_EPS, L);
         covariance(ok ? L : NULL, model, s2, key, cov, G, &ws->dir);
-        {
-            /* f's sd under the noise model alone, for solve.c's test of whether the
-             * flow fixes f at all */
-            flowcal_real v0 = 0;
-            int a, b;
-            for (a = 0; a < NP; a++) {
-                for (b = 0; b < NP; b++) {
-                    v0 += G[a][0] * cov[a * NP + b] * G[b][0];
-                }
-            }
-            sd[6] = (!ok && is_free(model, 0)) ? FLOWCAL_REAL_MAX : FLOWCAL_SQRT(v0);
-            v0 = 0;
-            for (a = 0; a < NP; a++) {
-                for (b = 0; b < NP; b++) {
-                    v0 += G[a][1] * cov[a * NP + b] * G[b][1];
-                }
-            }
-            p->var_fdot_h = ok ? v0 : FLOWCAL_REAL_MAX;
-        }
+        /* f's sd under the noise model alone, for solve.c's test of whether the flow
+         * fixes f at all; fdot's variance there, for AUTO's doubt (solve.c) */
+        sd[6] = (!ok && is_free(model, 0)) ? FLOWCAL_REAL_MAX
+                                           : FLOWCAL_SQRT(quadratic(G, cov, 0, 0));
+        p->var_fdot_h = ok ? quadratic(G, cov, 1, 1) : FLOWCAL_REAL_MAX;
         if (ok) {
             /* s^2 H^-1 is the spread under independent noise of one size; real flow's
              * errors are spatially correlated (tracker, rolling shutter, finite
@@ -736,27 +737,15 @@ flowcal_status flowcal_refine(flowcal_refine_args *args, flowcal_key *key, flowc
                 ok = 0;
             }
         }
-        {
-            /* f and fdot together, for AUTO's spread between its two models (solve.c) */
-            flowcal_real c01 = 0;
-            int a, b;
-            for (a = 0; a < NP; a++) {
-                for (b = 0; b < NP; b++) {
-                    c01 += G[a][0] * cov[a * NP + b] * G[b][1];
-                }
-            }
-            p->cov_f_fdot = ok ? c01 : FLOWCAL_R(0);
-        }
+        /* f and fdot together, for AUTO's doubt between its two models (solve.c) */
+        p->cov_f_fdot = ok ? quadratic(G, cov, 0, 1) : FLOWCAL_R(0);
         for (j = 0; j < 7; j++) {
             /* f, fdot, omega and the two tangent angles of v, each a function of the
              * coordinates with the gradient G[.][j]: var = G^T cov G */
-            flowcal_real var = 0;
-            int a, b, seen = 0;
+            flowcal_real var = quadratic(G, cov, j, j);
+            int a, seen = 0;
             for (a = 0; a < NP; a++) {
                 seen |= is_free(model, a) && G[a][j] != 0;
-                for (b = 0; b < NP; b++) {
-                    var += G[a][j] * cov[a * NP + b] * G[b][j];
-                }
             }
             if (!ok && seen) {
                 var = FLOWCAL_REAL_MAX; /* a direction the data do not fix */
