@@ -74,7 +74,11 @@ typedef enum flowcal_status {
     FLOWCAL_ERR_DEGENERATE_DATA = -5,  /* the flow fixes no unique (C, W): planar scene,
                                           pure rotation, zero flow, coincident or
                                           collinear points */
-    FLOWCAL_ERR_NO_TRANSLATION = -6,   /* v = 0: nothing to calibrate or reconstruct */
+    FLOWCAL_ERR_NO_TRANSLATION = -6,   /* v = 0, or no parallax above the noise: more
+                                          than a quarter of the inliers' depths fall
+                                          behind the camera for either sign of v (a
+                                          camera at rest, pure rotation); nothing to
+                                          calibrate or reconstruct */
     FLOWCAL_ERR_NO_FORWARD_MOTION = -7,/* v3 = 0: translation parallel to the image */
     FLOWCAL_ERR_NO_LATERAL_MOTION = -8,/* v1 = v2 = 0: translation along the axis */
     FLOWCAL_ERR_DEGENERATE_ROTATION = -9, /* v1 omega1 + v2 omega2 = 0 */
@@ -360,9 +364,11 @@ flowcal_status flowcal_calibrate(const flowcal_real C[9], const flowcal_real W[9
  * whose depth is fixed to worse than the default degeneracy tolerance, one on the line
  * of translation, gets depth 0). Flips
  * calib->v_dir when that puts more of the samples marked in `use` (NULL: all) in
- * front of the camera, so the depths come out positive (§6). depth and points as in
- * flowcal_solve(); either may be NULL. NaN or Inf in flow, f, fdot, omega or v_dir:
- * FLOWCAL_ERR_NONFINITE.
+ * front of the camera, so the depths come out positive (§6). A rigid scene lies in
+ * front of the camera: when more than a quarter of the marked samples' depths are
+ * behind it for either sign, the flow shows no parallax (FLOWCAL_ERR_NO_TRANSLATION),
+ * so mark the inliers, not the outliers. depth and points as in flowcal_solve(); either
+ * may be NULL. NaN or Inf in flow, f, fdot, omega or v_dir: FLOWCAL_ERR_NONFINITE.
  */
 FLOWCAL_CHECK_RETURN
 flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,

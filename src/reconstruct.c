@@ -114,6 +114,15 @@ flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,
     if (pos + neg == 0) {
         return FLOWCAL_ERR_NO_DEPTH;
     }
+    if (4u * (pos < neg ? pos : neg) > pos + neg) {
+        /* A rigid scene lies in front of the camera. With more than a quarter of the
+         * depths behind it for either sign of v, the flow shows no parallax above its
+         * noise: without translation the depth signs are a coin toss (a camera at
+         * rest, pure rotation). Measured (NOTES-DEV decision 51): answers with v
+         * within 15 degrees put at most 19% behind (TUM, Oxford: 1.7%); rest flows
+         * 47%; the answers with v 54-143 degrees off 30-49%. */
+        return FLOWCAL_ERR_NO_TRANSLATION;
+    }
     if (neg > pos) {
         /* Depths are linear in v: -v puts the majority in front (§6). */
         sign = -1;

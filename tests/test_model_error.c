@@ -175,6 +175,46 @@ static void test_coverage(void **state)
     assert_true(me_med > 3 * ctl_med);
 }
 
+/* A camera at rest (issue 14: a drone before take-off): the flow is tracker noise, a
+ * correlated 0.1 px field and 0.05 px white per view (realbench's rest flows), and a
+ * vibration: scene_random()'s rotation scaled to 3%, so the median flow is 0.13-0.28
+ * px/frame. No motion moves the camera, so no answer may come back ok with a v_dir.
+ * Measured: 4 of these 30 seeds answered ok before flowcal_reconstruct()'s cheirality
+ * gate (NOTES-DEV decision 51), 0 with it (4 no_translation, 16 focal_undetermined, 10
+ * no_consensus). With a faster vibration the flow is a rotation the model cannot tell
+ * from translation over a smooth depth (scaled to 10%: 6 of 30 ok, f within 2.2 sigma,
+ * v meaningless), which this test does not cover. */
+static void test_at_rest(void **state)
+{
+    uint64_t seed;
+    int ok = 0, no_translation = 0;
+    (void)state;
+    for (seed = 1; seed <= 30; seed++) {
+        scene s;
+        scene_views m = {DT, 0, 0.1, CORR_LEN};
+        flowcal_options opt;
+        flowcal_result res;
+        flowcal_status st;
+        int j;
+        scene_random(&s, seed, 450, 1000, 10);
+        for (j = 0; j < 3; j++) {
+            s.v[j] = 0;
+            s.omega[j] *= 0.03;
+        }
+        s.fdot = 0;
+        s.noise_pos = 0.05;
+        scene_flow_views(&s, &m, N, g_flow, NULL);
+        flowcal_options_init(&opt);
+        opt.cx = (flowcal_real)s.cx;
+        opt.cy = (flowcal_real)s.cy;
+        st = flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &res, NULL, NULL, NULL);
+        ok += st == FLOWCAL_OK;
+        no_translation += st == FLOWCAL_ERR_NO_TRANSLATION;
+    }
+    print_message("at rest: %d of 30 ok, %d no_translation\n", ok, no_translation);
+    assert_int_equal(ok, 0);
+}
+
 /* Unit check of the generator: with the model error made to vanish (dt = 1e-4 frame, no
  * shutter, no noise) the two views' midpoints and finite differences are scene_flow()'s
  * positions and instantaneous velocities, zoom and outliers included, to 1e-6 px and
@@ -330,6 +370,7 @@ int main(void)
         cmocka_unit_test(test_vanishing),
         cmocka_unit_test(test_shutter_timing),
         cmocka_unit_test(test_coverage),
+        cmocka_unit_test(test_at_rest),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

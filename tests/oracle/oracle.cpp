@@ -1703,6 +1703,8 @@ void k_calibrate(Kernel &k)
  * flowcal returns 0 for a sample on the line of translation, |a x p| <= tol |g| |p|
  * (g = pdot + omega x p): samples within a factor 2 of that threshold are skipped, a
  * 0 above it is a FAIL, and so is a wrong sign of v unless the vote is that close.
+ * More than a quarter behind for either sign (the oracle's vote) must give
+ * FLOWCAL_ERR_NO_TRANSLATION, and no other case may.
  */
 struct Sample18 {
     ld z, q;
@@ -1732,7 +1734,7 @@ void k_reconstruct(Kernel &k)
     std::vector<flowcal_flow> fl;
     std::vector<double> truth;
     std::vector<flowcal_real> depth, pts;
-    long selfcheck = 0;
+    long selfcheck = 0, no_parallax = 0;
     for (int ci = 0; ci < 1500; ci++) {
         uint64_t seed = 10000000u + (uint64_t)ci;
         Rng g(seed);
@@ -1794,6 +1796,18 @@ void k_reconstruct(Kernel &k)
             k.skipped++;
             continue;
         }
+        /* no parallax: more than a quarter behind for either sign of v (a vote this
+         * close to the line, within the border samples, is skipped like the sign's) */
+        long fewer = std::min(pos, neg);
+        if (std::labs(4 * fewer - (pos + neg)) <= 4 * border) {
+            k.skipped++;
+            continue;
+        }
+        if (4 * fewer > pos + neg) {
+            k.add(st == FLOWCAL_ERR_NO_TRANSLATION ? 0 : INF, seed);
+            no_parallax++;
+            continue;
+        }
         if (st != FLOWCAL_OK) {
             k.add(INF, seed);
             continue;
@@ -1831,8 +1845,9 @@ void k_reconstruct(Kernel &k)
         }
         k.add(worst, seed);
     }
+    k.note = " " + std::to_string(no_parallax) + " cases without parallax (no_translation)";
     if (selfcheck > 0) {
-        k.note = " oracle self-check against the scene failed " + std::to_string(selfcheck) + " times";
+        k.note += "; oracle self-check against the scene failed " + std::to_string(selfcheck) + " times";
     }
 }
 
