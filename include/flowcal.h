@@ -140,10 +140,12 @@ typedef enum flowcal_model {
                                        answers: focal_undetermined. f_sigma then
                                        also holds the doubt between the two models
                                        (how far f moves with fdot, beyond noise,
-                                       where the jackknife sees model error), so a
-                                       zoom that forward motion absorbs at another f
-                                       can end focal_undetermined. result->model
-                                       says which */
+                                       where the jackknife sees model error) and,
+                                       when fdot = 0 is taken, the zooming answer's
+                                       spread weighted by its posterior probability
+                                       (BIC), so a zoom that forward motion absorbs
+                                       at another f ends focal_undetermined.
+                                       result->model says which */
 } flowcal_model;
 
 /* Options. Always start from flowcal_options_init(), then change what you need. */
@@ -277,7 +279,7 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  * for the stages' shared context; all kept here rather than on the stack) and what
  * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
-#define FLOWCAL_WORKSPACE_SCRATCH_REALS 1232u
+#define FLOWCAL_WORKSPACE_SCRATCH_REALS 1233u
 #define FLOWCAL_WORKSPACE_STATE_WORDS 34u
 #define FLOWCAL_WORKSPACE_FIXED                                                       \
     (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) +                 \

@@ -23,6 +23,7 @@
 #define FLOWCAL_CBRT cbrtf
 #define FLOWCAL_ACOS acosf
 #define FLOWCAL_LOG logf
+#define FLOWCAL_EXP expf
 #define FLOWCAL_CEIL ceilf
 #define FLOWCAL_EPS FLT_EPSILON
 #define FLOWCAL_REAL_MAX FLT_MAX
@@ -34,6 +35,7 @@
 #define FLOWCAL_CBRT cbrt
 #define FLOWCAL_ACOS acos
 #define FLOWCAL_LOG log
+#define FLOWCAL_EXP exp
 #define FLOWCAL_CEIL ceil
 #define FLOWCAL_EPS DBL_EPSILON
 #define FLOWCAL_REAL_MAX DBL_MAX

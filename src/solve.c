@@ -130,6 +130,7 @@ typedef struct solve_ws {
     flowcal_real *scratch;    /* n reals */
     uint8_t *mask;            /* n bytes: the inliers */
     flowcal_real ks2, c2_lm;  /* the noise ratio squared in Tc; the refinement's c^2 */
+    flowcal_real averaged;    /* AUTO's variance of f from the model it did not take */
     flowcal_status st;        /* the last stage's */
     uint32_t iterations, refine_it;
     size_t used_lm;           /* the samples the winning start keeps within its cutoff */
@@ -138,7 +139,7 @@ typedef struct solve_ws {
 
 /* The public size counts this and the stages' arrays: FLOWCAL_WORKSPACE_SCRATCH_REALS
  * is every real of both exactly (the context's 5, LMedS's 11, the refinements'
- * problem's 4 and the stages' 2 included), the options are sizeof(flowcal_options),
+ * problem's 4 and the stages' 3 included), the options are sizeof(flowcal_options),
  * and FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size hold the context's pointers
  * and counts (6), LMedS's sample count, the refinements' problem's pointers and counts
  * (13), the stages' arrays, status, counts and flags (10 words of 4 bytes) and the
@@ -316,6 +317,35 @@ static size_t behind(const flowcal_flow *flow, size_t n, const uint8_t *mask,
 }
 
 /*
+ * AUTO's answer with fdot = 0 holds the zoom it set aside (issue 14). The test below
+ * takes fdot = 0 where a zoom explains no more than one more parameter explains by
+ * chance; the zoom is still possible, and where forward motion absorbs it the two
+ * models' f can differ by more than f (the bench's zooming scenes: the constant-focal
+ * answer 140-190% off at 3-5 sd, while the zooming fit leaves f undetermined, sd up to
+ * 80 f). So f's variance is the models' average, each weighted by its posterior
+ * probability (Schwarz's approximation, equal prior odds: the zoom's is p = 1 / (1 +
+ * sqrt(n) exp(-z^2 / 2)), z^2 the Wald statistic the test used): the constant-focal
+ * variance, plus p sd_free^2 + p (1 - p) Delta^2 for the zooming answer's spread and
+ * the models' difference in f. p is 1/sqrt(n) at z = 0 (0.07 for 200 inliers): a
+ * zooming fit whose sd is f/2 adds 0.13 f; one that cannot fix f at all (sd =
+ * FLOWCAL_REAL_MAX) leaves f undetermined. Measured (NOTES-DEV decision 52): bench
+ * zooms, AUTO, n = 1000 / 200: answers over 50% off 7 / 11 -> 3 / 3, over 10 sd
+ * 2 / 4 -> 0 / 0, answers within 3 sd unchanged (117 / 80); TUM plain over LMedS seeds
+ * 1-8 within 3 sd 86% -> 91%.
+ */
+static flowcal_real model_average(flowcal_real z2, size_t used, flowcal_real sd_free,
+                                  flowcal_real delta)
+{
+    flowcal_real p;
+    if (!(sd_free < FLOWCAL_REAL_MAX)) {
+        return FLOWCAL_REAL_MAX;
+    }
+    p = FLOWCAL_R(1) / (FLOWCAL_R(1) + FLOWCAL_SQRT((flowcal_real)used) *
+                                          FLOWCAL_EXP(-FLOWCAL_R(0.5) * z2));
+    return p * sd_free * sd_free + p * (FLOWCAL_R(1) - p) * delta * delta;
+}
+
+/*
  * FLOWCAL_MODEL_AUTO: fdot = 0 unless the flow asks for it. Given the zooming model's
  * answer key with its standard deviations sd (the normal equations on the inliers), the
  * Wald statistic (fdot / sd_fdot)^2 of fdot = 0, chi^2 with one degree of freedom when
@@ -377,6 +407,9 @@ static int choose_fixed(solve_ws *w)
          * up to 95 sd off; of 200 scenes at n = 1000, ok answers over 10 sd off
          * 7 -> 3, over 50% off 15 -> 11 (NOTES-DEV decision 47). */
         return -1;
+    }
+    if (test) {
+        w->averaged = model_average(z2, used, sd[0], key->f - kz->f);
     }
     return test || back > behind(flow, n, mask, Tc, kz) + slack;
 }
@@ -736,6 +769,7 @@ FLOWCAL_NOINLINE static void refine_starts(solve_ws *w)
 FLOWCAL_NOINLINE static void conclude(solve_ws *w)
 {
     flowcal_options *opt = &w->opt;
+    w->averaged = 0;
     if (w->st == FLOWCAL_OK && opt->refine) {
         uint32_t it;
         int fixed;
@@ -758,8 +792,10 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
             w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
             w->refine_it += w->ra.iterations;
         }
+        spread += w->averaged; /* 0 unless AUTO took fdot = 0 by its test */
         if (w->st == FLOWCAL_OK && spread > 0 && w->sd[0] < FLOWCAL_REAL_MAX) {
-            w->sd[0] = FLOWCAL_SQRT(w->sd[0] * w->sd[0] + spread);
+            w->sd[0] = (spread < FLOWCAL_REAL_MAX) ? FLOWCAL_SQRT(w->sd[0] * w->sd[0] + spread)
+                                                   : FLOWCAL_REAL_MAX;
         }
     }
     if (w->st == FLOWCAL_OK && opt->refine && opt->model != FLOWCAL_MODEL_KNOWN_FOCAL &&

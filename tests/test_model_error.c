@@ -129,7 +129,10 @@ static void report(const char *name, coverage *c)
  *                100% / 98%, median |f err| 1.8% / 1.8%
  * and since AUTO's sigma holds its doubt between the models (session 8, NOTES-DEV
  * decision 49): model error 44 / 46 answered, within 3 sigma 89% / 89%; control 57 /
- * 60, 100% / 98% (within 1 sigma 68% / 68%).
+ * 60, 100% / 98% (within 1 sigma 68% / 68%); since AUTO's constant-focal answers
+ * average in the zooming model (decision 52): model error 44 / 44, 91% / 91%; control
+ * 54 / 55 answered (the others focal_undetermined: the zooming fit cannot fix f there),
+ * 100% / 98%, within 1 sigma 76% / 75%.
  * The bounds sit two to three binomial standard deviations of a share of ~45 answers
  * (6-8 points) below what was measured, and below what ten blocks of 50 seeds gave
  * (1..500, double: model error 76-95% within 3 sigma, 38-69% within 1 sigma, 34-44
@@ -170,7 +173,7 @@ static void test_coverage(void **state)
     assert_true(share(ctl.within3, ctl.ok) >= 0.85);
     assert_true(share(ctl.within1, ctl.ok) >= 0.5);
     assert_true(share(ctl.within1, ctl.ok) <= 0.9);
-    assert_true(ctl.ok >= SCENES * 9 / 10);
+    assert_true(ctl.ok >= SCENES * 8 / 10); /* 54 / 55 measured, binomial sd 2.3 */
     /* the generator makes a model error: the answers are worse for it (measured 6x) */
     assert_true(me_med > 3 * ctl_med);
 }

@@ -587,7 +587,11 @@ static void test_many_samples(void **state)
  * (float), the others focal_undetermined: on these scenes fdot = 0 moves f by 30-150%
  * (forward motion absorbs the zoom), and the jackknife's own noise reads as model
  * error on about half of them. FREE answers 167 here. Bound 110: a doubt that
- * refuses every such zoom (weight 1, not 1 - 1/phi) answers 90 and fails.
+ * refuses every such zoom (weight 1, not 1 - 1/phi) answers 90 and fails. Where AUTO
+ * takes fdot = 0 its f_sigma now averages in the zooming model (solve.c
+ * model_average(), NOTES-DEV decision 52): ok answers over 10 f_sigma off, double /
+ * float, 2 / 1 -> 0 / 0, over 50% off 7 / 11 -> 3 / 8, answers 124 / 129 -> 120 / 126;
+ * bounds 1 and 8, so that each build fails one of them without it.
  */
 #define NA 1000
 static flowcal_flow g_flow_a[NA];
@@ -595,7 +599,7 @@ static unsigned char g_work_a[FLOWCAL_WORKSPACE_SIZE(NA)];
 
 static void test_auto_zoom_outliers(void **state)
 {
-    int seed, far = 0, ok = 0;
+    int seed, far = 0, ok = 0, half = 0;
     (void)state;
     for (seed = 1; seed <= 200; seed++) {
         scene s;
@@ -612,10 +616,12 @@ static void test_auto_zoom_outliers(void **state)
         }
         ok++;
         far += fabs((double)r.calib.f - s.f) > 10 * (double)r.f_sigma;
+        half += fabs((double)r.calib.f - s.f) > 0.5 * s.f;
     }
     print_message("n = %d, 25%% outliers, zooming: %d ok of 200, %d of them over 10 "
-                  "f_sigma from the truth\n", NA, ok, far);
-    assert_true(far <= 4);
+                  "f_sigma from the truth, %d over 50%%\n", NA, ok, far, half);
+    assert_true(far <= 1);
+    assert_true(half <= 8);
     assert_true(ok >= 110);
 }
 

@@ -61,9 +61,13 @@ STATUSES = {"ok", "bad_arg", "workspace_too_small", "too_few_points", "nonfinite
             "no_depth", "no_consensus", "focal_undetermined"}
 
 CONFIGS = ("default", "no-robust", "fixed-focal")
-# failures seen on these frames (2026-12-13: no_real_focal; 2026-12-14: focal_undetermined);
-# another kind of failure is a change to look at
-FAIL_STATUSES = {"no_real_focal", "focal_undetermined"}
+# failures seen on these frames (2026-12-13: no_real_focal; 2026-12-14: focal_undetermined;
+# 2026-12-23: no_translation, the cheirality gate of flowcal_reconstruct(), NOTES-DEV
+# decision 51, on --no-robust answers whose v was 170 degrees off); another kind of
+# failure is a change to look at
+FAIL_STATUSES = {"no_real_focal", "focal_undetermined", "no_translation"}
+# a recorded answer this far off in v may become no_translation: the gate refuses it
+WRONG_BASIN_DEG = 90.0
 
 # Measured 2026-12-14 (opencv-python-headless 5.1.0.95, flowcal dc3bf1e, Release):
 # (k, s) -> None (the library reported a failure) or (f_rel, omega_rel, v_deg), errors
@@ -93,7 +97,7 @@ UNRECORDED = (0.5, 1.0, 180.0)
 # aggregate records: (frames ok, median |f err| over the ok frames)
 RECORDED_SUMMARY = {  # flowcal 7f34105
     ("plain", "default"): (15, 0.199),
-    ("plain", "no-robust"): (14, 0.083),
+    ("plain", "no-robust"): (12, 0.083),  # 14 until the gate refused (4, 1) and (2, 2)
     ("plain", "fixed-focal"): (15, 0.167),
     ("rs", "default"): (12, 0.072),
     ("rs", "no-robust"): (13, 0.065),
@@ -208,7 +212,8 @@ def test_errors_within_recorded_bounds(runs, key):
         o = r["solves"][config]
         rec = RECORDED[key][fk]
         if o["status"] != "ok":
-            if rec is not None:
+            if rec is not None and not (o["status"] == "no_translation" and
+                                        rec[2] > WRONG_BASIN_DEG):
                 bad.append(f"{fk}: was ok, now {o['status']}")
             continue
         e = o["err"]
