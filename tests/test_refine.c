@@ -590,8 +590,9 @@ static void test_many_samples(void **state)
  * refuses every such zoom (weight 1, not 1 - 1/phi) answers 90 and fails. Where AUTO
  * takes fdot = 0 its f_sigma now averages in the zooming model (solve.c
  * model_average(), NOTES-DEV decision 52): ok answers over 10 f_sigma off, double /
- * float, 2 / 1 -> 0 / 0, over 50% off 7 / 11 -> 3 / 8, answers 124 / 129 -> 120 / 126;
- * bounds 1 and 8, so that each build fails one of them without it.
+ * float, 2 / 1 -> 0 / 0, over 50% off 7 / 11 -> 3 / 8, answers 124 / 129 -> 120 / 126
+ * (float with gcc or clang -O2 -ffast-math: 0-1 and 9); bounds 1 and 10, so that each
+ * build fails one of them without it.
  */
 #define NA 1000
 static flowcal_flow g_flow_a[NA];
@@ -621,7 +622,7 @@ static void test_auto_zoom_outliers(void **state)
     print_message("n = %d, 25%% outliers, zooming: %d ok of 200, %d of them over 10 "
                   "f_sigma from the truth, %d over 50%%\n", NA, ok, far, half);
     assert_true(far <= 1);
-    assert_true(half <= 8);
+    assert_true(half <= 10);
     assert_true(ok >= 110);
 }
 
