@@ -358,9 +358,10 @@ static flowcal_real model_average(flowcal_real z2, size_t used, flowcal_real sd_
  * more inliers behind it than the constant focal length does (beyond 2% + 2, for
  * distant points whose depth sign is noise) is not taken either (measured on TUM
  * fr1/desk: 38 of 191 inliers behind for such an answer, v 171 degrees off; 0 with
- * fdot = 0). Returns 1 with the constant-focal answer in w->kz (refined as the
- * zooming one was: c2 > 0 Tukey over all samples, c2 = 0 least squares on the mask),
- * 0 when the zoom stands, -1 when neither model answers.
+ * fdot = 0). Returns 1 (by the test) or 2 (by the side of the camera) with the
+ * constant-focal answer in w->kz (refined as the zooming one was: c2 > 0 Tukey over
+ * all samples, c2 = 0 least squares on the mask), 0 when the zoom stands, -1 when
+ * neither model answers.
  */
 static int choose_fixed(solve_ws *w)
 {
@@ -411,7 +412,7 @@ static int choose_fixed(solve_ws *w)
     if (test) {
         w->averaged = model_average(z2, used, sd[0], key->f - kz->f);
     }
-    return test || back > behind(flow, n, mask, Tc, kz) + slack;
+    return test ? 1 : (back > behind(flow, n, mask, Tc, kz) + slack) ? 2 : 0;
 }
 
 /*
@@ -428,7 +429,11 @@ static int choose_fixed(solve_ws *w)
  * doubt. It counts in the share the noise model does not explain: phi = sd_fdot^2 /
  * (fdot's s^2 H^-1 variance) is 1 where independent noise is all there is (the
  * synthetic zooms: a zoom the data show is taken as shown) and 2-45 on real flow,
- * so the weight is 1 - 1/phi. Not when the zoom lowers the cost a hundredfold
+ * so the weight is 1 - 1/phi; but 1 where AUTO answers fdot = 0 only because the
+ * zoom's answer put the scene behind the camera (choose_fixed() returns 2): there the
+ * flow asks for a zoom and the constant-focal f is taken against it (the bench's
+ * zooms at n = 10^4: such answers 104-167% off at 3-31 sd; with weight 1, answers over
+ * 10 sd 2 -> 0, over 50% off 4 -> 2, realbench at seed 1 unchanged; decision 52). Not when the zoom lowers the cost a hundredfold
  * (fdot^2 over its s^2 H^-1 variance, per degree of freedom, >= 100: noise-free
  * flow, where both spreads are rounding and phi is noise). The variance returned,
  * 0 on average where a model holds, is added to f's whichever model AUTO answers in.
@@ -437,7 +442,7 @@ static int choose_fixed(solve_ws *w)
  * synthetic control unchanged; AUTO on the bench's zooms answers 124 of 200, was 176.
  */
 static flowcal_real model_spread(const flowcal_key *key, const flowcal_real sd[7],
-                                 const flowcal_refine_args *ra)
+                                 const flowcal_refine_args *ra, int full)
 {
     flowcal_real z2, v, r, phi, c01 = ra->cov_f_fdot;
     size_t dof = ra->used > 7u ? ra->used - 7u : 1u;
@@ -449,10 +454,10 @@ static flowcal_real model_spread(const flowcal_key *key, const flowcal_real sd[7
     v = (c01 / sd[1]) * (c01 / sd[1]);
     r = key->fdot * key->fdot / ra->var_fdot_h / (flowcal_real)dof; /* the zoom's effect */
     phi = sd[1] * sd[1] / ra->var_fdot_h; /* the jackknife over the noise model */
-    if (!(r < FLOWCAL_R(100)) || !(z2 > FLOWCAL_R(1)) || !(phi > FLOWCAL_R(1))) {
+    if (!(r < FLOWCAL_R(100)) || !(z2 > FLOWCAL_R(1)) || !(phi > FLOWCAL_R(1) || full)) {
         return FLOWCAL_R(0);
     }
-    return (FLOWCAL_R(1) - FLOWCAL_R(1) / phi) * v * (z2 - FLOWCAL_R(1));
+    return (full ? FLOWCAL_R(1) : FLOWCAL_R(1) - FLOWCAL_R(1) / phi) * v * (z2 - FLOWCAL_R(1));
 }
 
 /*
@@ -773,13 +778,14 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
     if (w->st == FLOWCAL_OK && opt->refine) {
         uint32_t it;
         int fixed;
-        flowcal_real spread = 0;
+        flowcal_real spread = 0, full = 0;
         w->ra.iterations = 0;
         w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
         it = w->ra.iterations;
         w->refine_it += it;
         if (w->st == FLOWCAL_OK && w->auto_model) {
-            spread = model_spread(&w->key, w->sd, &w->ra);
+            spread = model_spread(&w->key, w->sd, &w->ra, 0);
+            full = model_spread(&w->key, w->sd, &w->ra, 1);
         }
         fixed = (w->st == FLOWCAL_OK && w->auto_model) ? choose_fixed(w) : 0;
         if (fixed < 0) {
@@ -791,6 +797,9 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
             w->ra.iterations = it;
             w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
             w->refine_it += w->ra.iterations;
+            if (fixed == 2) {
+                spread = full; /* fdot = 0 against a zoom the flow shows: no discount */
+            }
         }
         spread += w->averaged; /* 0 unless AUTO took fdot = 0 by its test */
         if (w->st == FLOWCAL_OK && spread > 0 && w->sd[0] < FLOWCAL_REAL_MAX) {
