@@ -433,7 +433,8 @@ static int choose_fixed(solve_ws *w)
  * zoom's answer put the scene behind the camera (choose_fixed() returns 2): there the
  * flow asks for a zoom and the constant-focal f is taken against it (the bench's
  * zooms at n = 10^4: such answers 104-167% off at 3-31 sd; with weight 1, answers over
- * 10 sd 2 -> 0, over 50% off 4 -> 2, realbench at seed 1 unchanged; decision 52). Not when the zoom lowers the cost a hundredfold
+ * 10 sd 2 -> 0, over 50% off 4 -> 2, realbench at seed 1 unchanged; decision 52).
+ * Not when the zoom lowers the cost a hundredfold
  * (fdot^2 over its s^2 H^-1 variance, per degree of freedom, >= 100: noise-free
  * flow, where both spreads are rounding and phi is noise). The variance returned,
  * 0 on average where a model holds, is added to f's whichever model AUTO answers in.
@@ -457,7 +458,8 @@ static flowcal_real model_spread(const flowcal_key *key, const flowcal_real sd[7
     if (!(r < FLOWCAL_R(100)) || !(z2 > FLOWCAL_R(1)) || !(phi > FLOWCAL_R(1) || full)) {
         return FLOWCAL_R(0);
     }
-    return (full ? FLOWCAL_R(1) : FLOWCAL_R(1) - FLOWCAL_R(1) / phi) * v * (z2 - FLOWCAL_R(1));
+    return (full ? FLOWCAL_R(1) : FLOWCAL_R(1) - FLOWCAL_R(1) / phi) * v *
+           (z2 - FLOWCAL_R(1));
 }
 
 /*
