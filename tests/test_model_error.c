@@ -67,17 +67,22 @@ typedef struct coverage {
     double err[SCENES]; /* |f - f_true| / f_true of the answers */
 } coverage;
 
-/* One solve with the defaults; counts an ok answer by |f - f_true| / f_sigma. */
-static void solve_count(const scene *s, coverage *c)
+/* flowcal_solve() on g_flow with the defaults and the scene's principal point. */
+static flowcal_status solve_defaults(const scene *s, flowcal_result *res)
 {
     flowcal_options opt;
-    flowcal_result res;
     flowcal_options_init(&opt);
     opt.cx = (flowcal_real)s->cx;
     opt.cy = (flowcal_real)s->cy;
+    return flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, res, NULL, NULL, NULL);
+}
+
+/* One solve with the defaults; counts an ok answer by |f - f_true| / f_sigma. */
+static void solve_count(const scene *s, coverage *c)
+{
+    flowcal_result res;
     c->scenes++;
-    if (flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &res, NULL, NULL, NULL) !=
-        FLOWCAL_OK) {
+    if (solve_defaults(s, &res) != FLOWCAL_OK) {
         return;
     }
     {
@@ -183,10 +188,10 @@ static void test_coverage(void **state)
  * vibration: scene_random()'s rotation scaled to 3%, so the median flow is 0.13-0.28
  * px/frame. No motion moves the camera, so no answer may come back ok with a v_dir.
  * Measured: 4 of these 30 seeds answered ok before flowcal_reconstruct()'s cheirality
- * gate (NOTES-DEV decision 51), 0 with it (4 no_translation, 16 focal_undetermined, 10
- * no_consensus); float 2 and 0. With a faster vibration the flow is a rotation the model cannot tell
- * from translation over a smooth depth (scaled to 10%: 6 of 30 ok, f within 2.2 sigma,
- * v meaningless), which this test does not cover. */
+ * gate (NOTES-DEV decision 51), 0 with it (4 no_translation then; since decision 52
+ * 2, the others focal_undetermined or no_consensus); float 2 and 0. With a faster vibration the flow is a rotation the
+ * model cannot tell from translation over a smooth depth (scaled to 10%: 6 of 30 ok, f
+ * within 2.2 sigma, v meaningless), which this test does not cover. */
 #if defined(__FAST_MATH__) && defined(FLOWCAL_REAL_FLOAT)
 /* clang -O2 -ffast-math, float: 2 of the 30 answer ok as zooms (f 141-200% off at
  * 2.6-4.1 sigma, every depth in front: the zoom and a translation along the axis fit
@@ -203,7 +208,6 @@ static void test_at_rest(void **state)
     for (seed = 1; seed <= 30; seed++) {
         scene s;
         scene_views m = {DT, 0, 0.1, CORR_LEN};
-        flowcal_options opt;
         flowcal_result res;
         flowcal_status st;
         int j;
@@ -215,10 +219,7 @@ static void test_at_rest(void **state)
         s.fdot = 0;
         s.noise_pos = 0.05;
         scene_flow_views(&s, &m, N, g_flow, NULL);
-        flowcal_options_init(&opt);
-        opt.cx = (flowcal_real)s.cx;
-        opt.cy = (flowcal_real)s.cy;
-        st = flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &res, NULL, NULL, NULL);
+        st = solve_defaults(&s, &res);
         ok += st == FLOWCAL_OK;
         no_translation += st == FLOWCAL_ERR_NO_TRANSLATION;
     }
