@@ -214,7 +214,9 @@ int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_
 {
     flowcal_real scale = amax(amax(a, b), amax(c, d)), r[3], sigma = 1, x;
     int n = 0, i, keep = 0;
-    if (!(scale > 0) || !FLOWCAL_ISFINITE(scale)) {
+    /* each coefficient, not only the largest: amax() passes over a NaN */
+    if (!(scale > 0) || !FLOWCAL_ISFINITE(a) || !FLOWCAL_ISFINITE(b) ||
+        !FLOWCAL_ISFINITE(c) || !FLOWCAL_ISFINITE(d)) {
         return 0;
     }
     a /= scale;

@@ -245,7 +245,7 @@ flowcal_status flowcal_eigen9(flowcal_real A[81], flowcal_real eval[9],
  * anything from one call of its stage to the next.
  */
 
-/* flowcal_fit(), flowcal_fit_step() and flowcal_fit_step_warm() (irls.c): the normal
+/* flowcal_fit() and flowcal_fit_step_warm() (irls.c): the normal
  * matrix, which the eigen-solve takes over as its working copy, and the eigenpairs or
  * inverse iteration's Cholesky factor. */
 typedef struct flowcal_fit_ws {
@@ -393,7 +393,8 @@ flowcal_status flowcal_enforce(flowcal_cw *cw);
 /* ---- cubic.c: real roots of a cubic ---- */
 
 /* Real roots of a x^3 + b x^2 + c x + d, ascending, into roots[3]; returns their
- * number (0..3; a repeated root is returned once per multiplicity found). */
+ * number (0..3; a repeated root is returned once per multiplicity found; 0 when every
+ * coefficient is zero or one is not finite). */
 int flowcal_cubic_roots(flowcal_real a, flowcal_real b, flowcal_real c, flowcal_real d,
                         flowcal_real roots[3]);
 
@@ -473,15 +474,10 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
 flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t max_steps,
                            flowcal_cw *cw, uint32_t *iterations);
 
-/* One IRLS step: the pair that minimises the distances weighted by `weights` (J1 when
- * weights is NULL), eq. (13) enforced. */
-flowcal_status flowcal_fit_step(const flowcal_ctx *cx, const uint8_t *use,
-                                const flowcal_cw *weights, flowcal_cw *cw);
-
 /* One IRLS step from a nearby estimate `start` (its weights, and the start of the
  * eigenvector): the smallest eigenvector by inverse iteration instead of a full
  * eigen-solve, eq. (13) enforced. No degeneracy test (a caller that needs one runs
- * flowcal_fit_step() first); c2 > 0 adds Tukey's biweight as flowcal_weight(). */
+ * flowcal_fit() first); c2 > 0 adds Tukey's biweight as flowcal_weight(). */
 flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
                                      flowcal_real c2, const flowcal_cw *start, flowcal_cw *cw);
 

@@ -196,13 +196,6 @@ flowcal_status flowcal_fit_step_warm(const flowcal_ctx *cx, const uint8_t *use,
     return flowcal_enforce(cw);
 }
 
-flowcal_status flowcal_fit_step(const flowcal_ctx *cx, const uint8_t *use,
-                                const flowcal_cw *weights, flowcal_cw *cw)
-{
-    return step(cx->flow, cx->n, use, &cx->T, weights, cx->wt, cx->kappa2, 0,
-                cx->opt->degeneracy_tol, 1, cw, cx->eig_work, &cx->ws->est.fit);
-}
-
 flowcal_status flowcal_fit(const flowcal_ctx *cx, const uint8_t *use, uint32_t max_steps,
                            flowcal_cw *cw, uint32_t *iterations)
 {

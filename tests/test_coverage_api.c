@@ -498,6 +498,30 @@ static void test_reconstruct_guards(void **state)
     assert_int_equal(flowcal_reconstruct(g_flow, N, 0, -(flowcal_real)INFINITY, NULL, &c,
                                          g_depth, NULL),
                      FLOWCAL_ERR_NONFINITE);
+    /* each of omega and v_dir, and each number of a sample */
+    for (i = 0; i < 6; i++) {
+        c = r.calib;
+        if (i < 3) {
+            c.omega[i] = (flowcal_real)NAN;
+        } else {
+            c.v_dir[i - 3] = (flowcal_real)INFINITY;
+        }
+        assert_int_equal(flowcal_reconstruct(g_flow, N, 0, 0, NULL, &c, g_depth, NULL),
+                         FLOWCAL_ERR_NONFINITE);
+    }
+    c = r.calib;
+    for (i = 0; i < 4; i++) {
+        flowcal_flow keep = g_flow[7];
+        flowcal_real *field[4];
+        field[0] = &g_flow[7].x;
+        field[1] = &g_flow[7].y;
+        field[2] = &g_flow[7].u;
+        field[3] = &g_flow[7].v;
+        *field[i] = (flowcal_real)NAN;
+        assert_int_equal(flowcal_reconstruct(g_flow, N, 0, 0, NULL, &c, g_depth, NULL),
+                         FLOWCAL_ERR_NONFINITE);
+        g_flow[7] = keep;
+    }
     assert_int_equal(flowcal_reconstruct(g_flow, N, g_opt.cx, g_opt.cy, NULL, &c, d0, NULL),
                      FLOWCAL_OK);
     /* Sample k's flow replaced by the flow of a point on the line of translation: with

@@ -504,6 +504,23 @@ static void test_fusion_restart_and_input(void **state)
     assert_int_equal(flowcal_fusion_add(&fu, 600, FLOWCAL_REAL_MAX),
                      FLOWCAL_ERR_DEGENERATE_DATA);
     assert_int_equal(flowcal_fusion_add(NULL, 600, 1), FLOWCAL_ERR_BAD_ARG);
+    assert_int_equal(flowcal_fusion_add(&fu, 600, (flowcal_real)INFINITY),
+                     FLOWCAL_ERR_NONFINITE);
+    /* the caller's settings are checked as the frame is: each one alone */
+    fu.drift = (flowcal_real)NAN;
+    assert_int_equal(flowcal_fusion_add(&fu, 600, 10), FLOWCAL_ERR_NONFINITE);
+    fu.drift = -1;
+    assert_int_equal(flowcal_fusion_add(&fu, 600, 10), FLOWCAL_ERR_BAD_ARG);
+    fu.drift = copy.drift;
+    fu.gate = (flowcal_real)INFINITY;
+    assert_int_equal(flowcal_fusion_add(&fu, 600, 10), FLOWCAL_ERR_NONFINITE);
+    fu.gate = 0;
+    assert_int_equal(flowcal_fusion_add(&fu, 600, 10), FLOWCAL_ERR_BAD_ARG);
+    fu.gate = copy.gate;
+    fu.restart = 0;
+    assert_int_equal(flowcal_fusion_add(&fu, 600, 10), FLOWCAL_ERR_BAD_ARG);
+    fu.restart = copy.restart;
+    flowcal_fusion_init(NULL, 0); /* nothing to do, and no crash */
     /* field by field: the struct has padding, which nothing defines */
     assert_true(fu.f == copy.f && fu.f_sigma == copy.f_sigma && fu.drift == copy.drift &&
                 fu.gate == copy.gate && fu.restart == copy.restart &&

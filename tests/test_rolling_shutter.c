@@ -512,6 +512,25 @@ static void test_stage_contract(void **state)
     acc[3] = (flowcal_real)NAN;
     assert_int_equal(flowcal_rolling_shutter(a, acc, 8, 1e-3f, 240, b), FLOWCAL_ERR_NONFINITE);
     acc[3] = 0;
+    /* a sample that is not finite, in any of its four numbers */
+    for (i = 0; i < 4; i++) {
+        flowcal_flow bad[8];
+        flowcal_real *field[4];
+        memcpy(bad, a, sizeof a);
+        field[0] = &bad[5].x;
+        field[1] = &bad[5].y;
+        field[2] = &bad[5].u;
+        field[3] = &bad[5].v;
+        *field[i] = (flowcal_real)(i % 2 ? INFINITY : NAN);
+        assert_int_equal(flowcal_rolling_shutter(bad, NULL, 8, 1e-3f, 240, b),
+                         FLOWCAL_ERR_NONFINITE);
+    }
+    /* an acceleration that overflows the moved sample (row 420, 4.2 time units after
+     * row 0 was read) */
+    acc[14] = FLOWCAL_REAL_MAX;
+    assert_int_equal(flowcal_rolling_shutter(a, acc, 8, (flowcal_real)0.01, 0, b),
+                     FLOWCAL_ERR_NONFINITE);
+    acc[14] = 0;
     /* without accelerations: the factor, positions untouched */
     assert_int_equal(flowcal_rolling_shutter(a, NULL, 8, (flowcal_real)0.01, 240, b),
                      FLOWCAL_OK);

@@ -231,6 +231,27 @@ static void test_cubic(void **state)
         assert_below(fabs((double)got[1] - 1) + fabs((double)got[2] - 3), TOL_ROOT);
         /* all zero: no roots, not a crash */
         assert_int_equal(flowcal_cubic_roots(0, 0, 0, 0, got), 0);
+        /* the degenerate forms: a line 2x - 4, a nonzero constant, x^3 */
+        assert_int_equal(flowcal_cubic_roots(0, 0, 2, -4, got), 1);
+        assert_below(fabs((double)got[0] - 2), TOL_ROOT);
+        assert_int_equal(flowcal_cubic_roots(0, 0, 0, 5, got), 0);
+        assert_int_equal(flowcal_cubic_roots(1, 0, 0, 0, got), 3);
+        assert_true(got[0] == 0 && got[1] == 0 && got[2] == 0);
+        /* a coefficient that is not a number: no roots */
+        assert_int_equal(flowcal_cubic_roots(1, (flowcal_real)NAN, 1, 1, got), 0);
+        assert_int_equal(flowcal_cubic_roots(1, 1, (flowcal_real)INFINITY, 1, got), 0);
+    }
+    {
+        /* roots of very different sizes, the small one apart: found from the
+         * quadratic b x^2 + c x + d (cubic.c's spread branch), with or without the
+         * large pair real */
+        const double spread[3] = {1e-8, 1, 1.5};
+        flowcal_real got[3];
+        check_roots(1, spread, 3);
+        /* (x - 1e-8)(x^2 + 1): one real root */
+        assert_int_equal(flowcal_cubic_roots(1, (flowcal_real)-1e-8, 1, (flowcal_real)-1e-8,
+                                             got), 1);
+        assert_below(fabs((double)got[0] - 1e-8), TOL_ROOT);
     }
 }
 

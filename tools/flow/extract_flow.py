@@ -33,9 +33,9 @@ camera_matrix and distortion_coefficients, or ORB-SLAM's Camera.fx ... Camera.k3
 
 Examples:
   extract_flow.py --index /data/rgb.txt --calib tum_fr1.yaml --frame 4 --step 2 \\
-      --out /tmp/flow_k4_s2.csv
+      --out flow_k4_s2.csv
   extract_flow.py --images /data/rgb --fx 517.3 --fy 516.5 --cx 318.6 --cy 255.3 \\
-      --dist 0.2624,-0.9531,-0.0054,0.0026,1.1633 --all --step 1 --out-dir /tmp/flows
+      --dist 0.2624,-0.9531,-0.0054,0.0026,1.1633 --all --step 1 --out-dir flows
 """
 
 from __future__ import annotations
