@@ -512,12 +512,7 @@ static void test_reconstruct_guards(void **state)
     c = r.calib;
     for (i = 0; i < 4; i++) {
         flowcal_flow keep = g_flow[7];
-        flowcal_real *field[4];
-        field[0] = &g_flow[7].x;
-        field[1] = &g_flow[7].y;
-        field[2] = &g_flow[7].u;
-        field[3] = &g_flow[7].v;
-        *field[i] = (flowcal_real)NAN;
+        *flow_field(&g_flow[7], i) = (flowcal_real)NAN;
         assert_int_equal(flowcal_reconstruct(g_flow, N, 0, 0, NULL, &c, g_depth, NULL),
                          FLOWCAL_ERR_NONFINITE);
         g_flow[7] = keep;

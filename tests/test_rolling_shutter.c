@@ -515,13 +515,8 @@ static void test_stage_contract(void **state)
     /* a sample that is not finite, in any of its four numbers */
     for (i = 0; i < 4; i++) {
         flowcal_flow bad[8];
-        flowcal_real *field[4];
         memcpy(bad, a, sizeof a);
-        field[0] = &bad[5].x;
-        field[1] = &bad[5].y;
-        field[2] = &bad[5].u;
-        field[3] = &bad[5].v;
-        *field[i] = (flowcal_real)(i % 2 ? INFINITY : NAN);
+        *flow_field(&bad[5], i) = (flowcal_real)(i % 2 ? INFINITY : NAN);
         assert_int_equal(flowcal_rolling_shutter(bad, NULL, 8, 1e-3f, 240, b),
                          FLOWCAL_ERR_NONFINITE);
     }

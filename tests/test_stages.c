@@ -248,10 +248,16 @@ static void test_cubic(void **state)
         const double spread[3] = {1e-8, 1, 1.5};
         flowcal_real got[3];
         check_roots(1, spread, 3);
+        /* check_roots() is absolute below 1: the small root relative to its size */
+        assert_int_equal(flowcal_cubic_roots(1, (flowcal_real)-(2.5 + 1e-8),
+                                             (flowcal_real)(1.5 + 2.5e-8),
+                                             (flowcal_real)-1.5e-8, got),
+                         3);
+        assert_below(fabs((double)got[0] / 1e-8 - 1), TOL_ROOT);
         /* (x - 1e-8)(x^2 + 1): one real root */
         assert_int_equal(flowcal_cubic_roots(1, (flowcal_real)-1e-8, 1, (flowcal_real)-1e-8,
                                              got), 1);
-        assert_below(fabs((double)got[0] - 1e-8), TOL_ROOT);
+        assert_below(fabs((double)got[0] / 1e-8 - 1), TOL_ROOT);
     }
 }
 

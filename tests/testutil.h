@@ -55,4 +55,10 @@ static inline int canary_intact(const void *p, size_t len)
     return 1;
 }
 
+/* Field k (0..3: x, y, u, v) of a flow sample, for the tests that spoil one at a time. */
+static inline flowcal_real *flow_field(flowcal_flow *s, int k)
+{
+    return k == 0 ? &s->x : k == 1 ? &s->y : k == 2 ? &s->u : &s->v;
+}
+
 #endif
