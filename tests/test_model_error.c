@@ -11,7 +11,7 @@
  * instantaneous one), no shutter, no correlated error, the white noise scaled by
  * 1e-3 / 0.5 so that the velocities keep their noise (0.28 px/frame). Both are solved
  * with the defaults (FLOWCAL_MODEL_AUTO, robust) and the true principal point, as
- * realbench solves its synthetic groups.
+ * realbench solves its synthetic groups, and with FLOWCAL_MODEL_FIXED_FOCAL.
  */
 #include "testutil.h"
 
@@ -67,22 +67,24 @@ typedef struct coverage {
     double err[SCENES]; /* |f - f_true| / f_true of the answers */
 } coverage;
 
-/* flowcal_solve() on g_flow with the defaults and the scene's principal point. */
-static flowcal_status solve_defaults(const scene *s, flowcal_result *res)
+/* flowcal_solve() on g_flow with the defaults but the model, and the scene's
+ * principal point. */
+static flowcal_status solve_model(const scene *s, flowcal_model model, flowcal_result *res)
 {
     flowcal_options opt;
     flowcal_options_init(&opt);
+    opt.model = model;
     opt.cx = (flowcal_real)s->cx;
     opt.cy = (flowcal_real)s->cy;
     return flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, res, NULL, NULL, NULL);
 }
 
-/* One solve with the defaults; counts an ok answer by |f - f_true| / f_sigma. */
-static void solve_count(const scene *s, coverage *c)
+/* One solve; counts an ok answer by |f - f_true| / f_sigma. */
+static void solve_count(const scene *s, flowcal_model model, coverage *c)
 {
     flowcal_result res;
     c->scenes++;
-    if (solve_defaults(s, &res) != FLOWCAL_OK) {
+    if (solve_model(s, model, &res) != FLOWCAL_OK) {
         return;
     }
     {
@@ -124,6 +126,23 @@ static void report(const char *name, coverage *c)
                   100 * share(c->within3, c->ok), 100 * median_err(c));
 }
 
+/* What test_coverage() asks of either model's f_sigma (see there). */
+static void check_coverage(coverage *me, coverage *ctl)
+{
+    /* with model error: sigma still covers most answers */
+    assert_true(share(me->within3, me->ok) >= 0.65);
+    assert_true(share(me->within1, me->ok) >= 0.25);
+    assert_true(me->ok >= SCENES / 2);
+    /* control: calibrated (68% / 99.7% for a Gaussian error), neither too small nor
+     * too large, and nearly every scene answered */
+    assert_true(share(ctl->within3, ctl->ok) >= 0.85);
+    assert_true(share(ctl->within1, ctl->ok) >= 0.5);
+    assert_true(share(ctl->within1, ctl->ok) <= 0.9);
+    assert_true(ctl->ok >= SCENES * 8 / 10); /* 54 / 55 measured, binomial sd 2.3 */
+    /* the generator makes a model error: the answers are worse for it (measured 6x) */
+    assert_true(median_err(me) > 3 * median_err(ctl));
+}
+
 /* The share of answers whose f_sigma covers the focal error, with and without model
  * error, over seeds 1..60. Measured on the library of 6d2a336 (this test's base),
  * double / float (RelWithDebInfo; gcc and clang -O2 -ffast-math give the same in
@@ -137,7 +156,11 @@ static void report(const char *name, coverage *c)
  * 60, 100% / 98% (within 1 sigma 68% / 68%); since AUTO's constant-focal answers
  * average in the zooming model (decision 52): model error 44 / 44, 91% / 91%; control
  * 54 / 55 answered (the others focal_undetermined: the zooming fit cannot fix f there),
- * 100% / 98%, within 1 sigma 76% / 75%.
+ * 100% / 98%, within 1 sigma 76% / 75%. FLOWCAL_MODEL_FIXED_FOCAL, which nothing
+ * checked here before session 11 (at 44255ad, double / float): model error 51 / 51
+ * answered, within 1 sigma 45% / 45%, within 3 sigma 88% / 88%; control 60 / 60,
+ * 72% / 70%, 100% / 100%. The same bounds hold for it: with its f_sigma x 0.3 the
+ * model error's within 3 sigma is 41%, with x 3 the control's within 1 sigma 100%.
  * The bounds sit two to three binomial standard deviations of a share of ~45 answers
  * (6-8 points) below what was measured, and below what ten blocks of 50 seeds gave
  * (1..500, double: model error 76-95% within 3 sigma, 38-69% within 1 sigma, 34-44
@@ -149,38 +172,31 @@ static void report(const char *name, coverage *c)
  * the shutter alone keep 94-98%. */
 static void test_coverage(void **state)
 {
-    static coverage me, ctl; /* static: 2 x 60 doubles off the stack */
+    static coverage me, ctl, mef, ctlf; /* static: 4 x 60 doubles off the stack */
     uint64_t seed;
-    double me_med, ctl_med;
     (void)state;
     memset(&me, 0, sizeof me);
     memset(&ctl, 0, sizeof ctl);
+    memset(&mef, 0, sizeof mef);
+    memset(&ctlf, 0, sizeof ctlf);
     for (seed = 1; seed <= SCENES; seed++) {
         scene s;
         scene_views m;
         model_scene(seed, &s, &m);
         scene_flow_views(&s, &m, N, g_flow, NULL);
-        solve_count(&s, &me);
+        solve_count(&s, FLOWCAL_MODEL_AUTO, &me);
+        solve_count(&s, FLOWCAL_MODEL_FIXED_FOCAL, &mef);
         control_views(&s, &m);
         scene_flow_views(&s, &m, N, g_flow, NULL);
-        solve_count(&s, &ctl);
+        solve_count(&s, FLOWCAL_MODEL_AUTO, &ctl);
+        solve_count(&s, FLOWCAL_MODEL_FIXED_FOCAL, &ctlf);
     }
     report("model error", &me);
     report("control", &ctl);
-    me_med = median_err(&me);
-    ctl_med = median_err(&ctl);
-    /* with model error: sigma still covers most answers */
-    assert_true(share(me.within3, me.ok) >= 0.65);
-    assert_true(share(me.within1, me.ok) >= 0.25);
-    assert_true(me.ok >= SCENES / 2);
-    /* control: calibrated (68% / 99.7% for a Gaussian error), neither too small nor
-     * too large, and nearly every scene answered */
-    assert_true(share(ctl.within3, ctl.ok) >= 0.85);
-    assert_true(share(ctl.within1, ctl.ok) >= 0.5);
-    assert_true(share(ctl.within1, ctl.ok) <= 0.9);
-    assert_true(ctl.ok >= SCENES * 8 / 10); /* 54 / 55 measured, binomial sd 2.3 */
-    /* the generator makes a model error: the answers are worse for it (measured 6x) */
-    assert_true(me_med > 3 * ctl_med);
+    report("model error, fixed focal", &mef);
+    report("control, fixed focal", &ctlf);
+    check_coverage(&me, &ctl);
+    check_coverage(&mef, &ctlf);
 }
 
 /* A camera at rest (issue 14: a drone before take-off): the flow is tracker noise, a
@@ -219,7 +235,7 @@ static void test_at_rest(void **state)
         s.fdot = 0;
         s.noise_pos = 0.05;
         scene_flow_views(&s, &m, N, g_flow, NULL);
-        st = solve_defaults(&s, &res);
+        st = solve_model(&s, FLOWCAL_MODEL_AUTO, &res);
         ok += st == FLOWCAL_OK;
         no_translation += st == FLOWCAL_ERR_NO_TRANSLATION;
     }
