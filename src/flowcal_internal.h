@@ -571,6 +571,9 @@ int flowcal_refine_is_free(flowcal_model model, int j);
 int flowcal_refine_cholesky(const flowcal_real H[7 * 7], const flowcal_real Hd[7],
                             flowcal_model model, flowcal_real lambda, flowcal_real L[7 * 7]);
 void flowcal_refine_chol_solve(const flowcal_real L[7 * 7], flowcal_real x[7]);
+/* After a FREE finish: its answer with fdot = 0 to first order (refine.c); 0 without */
+int flowcal_refine_fixed_start(const flowcal_key *key, flowcal_key *out,
+                               flowcal_refine_ws *ws);
 
 /* ---- uncertainty.c: standard deviations that include model error ---- */
 

@@ -916,3 +916,35 @@ void flowcal_refine_chol_solve(const flowcal_real L[NP * NP], flowcal_real x[NP]
 {
     chol_solve(L, x);
 }
+
+/*
+ * After a finish (flowcal_refine() with sd) of the FREE model: its answer with fdot = 0
+ * to first order, the start of AUTO's constant-focal refinement (solve.c
+ * choose_fixed()). Holding fdot = 0 moves the other coordinates along H^-1 e_fdot, the
+ * least-squares fit's response to a change of fdot alone (with g = 0 at the answer, the
+ * constrained minimum of the quadratic model), scaled so that fdot reaches 0: from
+ * there the refinement has only the curvature left to follow, not the whole shift the
+ * zoom's answer has to make. ws->L is the finish's factor; 0 when the step leaves the
+ * range of f (the caller starts from the answer itself then).
+ */
+int flowcal_refine_fixed_start(const flowcal_key *key, flowcal_key *out, flowcal_refine_ws *ws)
+{
+    flowcal_real *x = ws->x, scale;
+    int j;
+    for (j = 0; j < NP; j++) {
+        x[j] = (j == 1) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+    }
+    chol_solve(ws->L, x);
+    if (!(x[1] > 0)) {
+        return 0;
+    }
+    scale = -key->fdot / x[1];
+    for (j = 0; j < NP; j++) {
+        x[j] *= scale;
+    }
+    if (!apply(key, x, FLOWCAL_MODEL_FREE, out, &ws->dir)) {
+        return 0;
+    }
+    out->fdot = 0;
+    return 1;
+}

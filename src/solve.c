@@ -27,7 +27,7 @@
  *      of the totals at 8de6e16, 10 cheap passes and one Jacobian per sample)
  *   7. FLOWCAL_MODEL_AUTO (the default): a Wald test of  1-2 passes; when fdot = 0 is
  *      fdot = 0 and the scene's side of the camera       chosen, one more refinement
- *      (choose_fixed())                                   (3-30 LM iterations) + 1
+ *      (choose_fixed())                                   (1-30 LM iterations) + 1
  *   8. reconstruct: depths and the sign of v (§6)        1 pass
  *
  * The per-stage figures are from 8de6e16 (BENCHMARKS.md has today's, from bench/run.sh);
@@ -346,6 +346,29 @@ static flowcal_real model_average(flowcal_real z2, size_t used, flowcal_real sd_
 }
 
 /*
+ * Whether the refined answer (key, sd: flowcal_refine()'s) leaves f undetermined.
+ * The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
+ * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
+ * interval to trust is q +- 2 sd_q for q = 1/f^2, sd_q = 2 sd / f^3; when it
+ * holds 0, f = infinity fits as well and an answer would be a number the data
+ * do not hold. That is 4 sd >= f, with sd[6], f's spread under the noise model
+ * (s^2 H^-1). (f - 2 sd <= 0, the same test on f itself, let a refinement that
+ * had run off to f = 2e9 px on forward motion answer.) And f - 2 sd <= 0 with
+ * the reported sd, the block jackknife's, which also holds the model error:
+ * its 4 sd would refuse well-determined flow, since it errs on the large side
+ * and has 8 degrees of freedom of its own (test_accuracy: 3 of 200 scenes with
+ * a bound under 10% of f), while this test refuses 2 more of the 20 degenerate
+ * realbench flows with --fixed-focal (forward motion, a camera at rest) than
+ * 4 sd[6] alone. And f beyond FLOWCAL_F_AFFINE: a refinement that ran towards
+ * an affine camera, where both spreads can look small along a flat valley.
+ */
+static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
+{
+    return !(FLOWCAL_R(4) * sd[6] < key->f) || !(FLOWCAL_R(2) * sd[0] < key->f) ||
+           !(key->f < FLOWCAL_F_AFFINE);
+}
+
+/*
  * FLOWCAL_MODEL_AUTO: fdot = 0 unless the flow asks for it. Given the zooming model's
  * answer key with its standard deviations sd (the normal equations on the inliers), the
  * Wald statistic (fdot / sd_fdot)^2 of fdot = 0, chi^2 with one degree of freedom when
@@ -361,7 +384,15 @@ static flowcal_real model_average(flowcal_real z2, size_t used, flowcal_real sd_
  * fdot = 0). Returns 1 (by the test) or 2 (by the side of the camera) with the
  * constant-focal answer in w->kz (refined as the zooming one was: c2 > 0 Tukey over
  * all samples, c2 = 0 least squares on the mask), 0 when the zoom stands, -1 when
- * neither model answers.
+ * neither model answers. The refinement starts where the zooming fit's normal
+ * equations put its minimum under fdot = 0 (flowcal_refine_fixed_start()), when that
+ * fit fixes f; from the zooming answer with fdot set to 0 it has the whole shift to
+ * make, and on TUM's prime lens it stopped at another minimum than --fixed-focal's, or
+ * kept under half the samples and refused (NOTES-DEV decision 54: TUM plain over
+ * LMedS seeds 87 -> 105 answers of 120, within 3 sd 91% -> 92%; 4% fewer instructions
+ * on constant-focal scenes at n = 1000). Where the zooming fit does not fix f, its
+ * normal equations do not say where f goes (the RS-corrected (5, 1): a start at 130%
+ * off, answered there), so the start is its answer with fdot = 0.
  */
 static int choose_fixed(solve_ws *w)
 {
@@ -388,8 +419,10 @@ static int choose_fixed(solve_ws *w)
             return 0; /* a significant zoom with the scene in front: no second refinement */
         }
     }
-    *kz = *key;
-    kz->fdot = 0;
+    if (undetermined(key, sd) || !flowcal_refine_fixed_start(key, kz, &w->cx.ws->refine)) {
+        *kz = *key;
+        kz->fdot = 0;
+    }
     ra->use = (c2 > 0) ? NULL : mask;
     ra->c2 = c2;
     ra->model = FLOWCAL_MODEL_FIXED_FOCAL;
@@ -460,29 +493,6 @@ static flowcal_real model_spread(const flowcal_key *key, const flowcal_real sd[7
     }
     return (full ? FLOWCAL_R(1) : FLOWCAL_R(1) - FLOWCAL_R(1) / phi) * v *
            (z2 - FLOWCAL_R(1));
-}
-
-/*
- * Whether the refined answer (key, sd: flowcal_refine()'s) leaves f undetermined.
- * The flow measures f through 1/f^2 (with the epipole and f omega1, f omega2
- * held, only C's quadratic terms move with f, as 1/f^2: refine.c), so the
- * interval to trust is q +- 2 sd_q for q = 1/f^2, sd_q = 2 sd / f^3; when it
- * holds 0, f = infinity fits as well and an answer would be a number the data
- * do not hold. That is 4 sd >= f, with sd[6], f's spread under the noise model
- * (s^2 H^-1). (f - 2 sd <= 0, the same test on f itself, let a refinement that
- * had run off to f = 2e9 px on forward motion answer.) And f - 2 sd <= 0 with
- * the reported sd, the block jackknife's, which also holds the model error:
- * its 4 sd would refuse well-determined flow, since it errs on the large side
- * and has 8 degrees of freedom of its own (test_accuracy: 3 of 200 scenes with
- * a bound under 10% of f), while this test refuses 2 more of the 20 degenerate
- * realbench flows with --fixed-focal (forward motion, a camera at rest) than
- * 4 sd[6] alone. And f beyond FLOWCAL_F_AFFINE: a refinement that ran towards
- * an affine camera, where both spreads can look small along a flat valley.
- */
-static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
-{
-    return !(FLOWCAL_R(4) * sd[6] < key->f) || !(FLOWCAL_R(2) * sd[0] < key->f) ||
-           !(key->f < FLOWCAL_F_AFFINE);
 }
 
 /* Steps of IRLS after J1. With the refinement after it the fit only has to seed the

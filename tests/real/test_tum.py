@@ -32,7 +32,8 @@ every frame k and step s (s = 1, 2, 3 where possible):
   * flowcal.Fusion (the library's flowcal_fusion_add()) over one flow field per frame:
     a frame is skipped exactly when its solve failed; the fused f within the recorded
     bound |f err| <= max(1.5 e, e + 0.03); issue 9's target (within 3%) where it was met:
-    RS-corrected flow with default, --fixed-focal and --no-robust (not on the plain flow).
+    the RS-corrected flow with --fixed-focal and --no-robust, and the plain flow with the
+    defaults (issue 14, since NOTES-DEV decision 54).
 Re-record after a deliberate change: FLOWCAL_TUM_RECORD=1 python3 -m pytest tests/real -q -s
 prints the new tables.
 """
@@ -118,7 +119,9 @@ RECORDED_FUSION = {  # flowcal 7f34105
     ("rs", "fixed-focal"): -0.018,
 }
 FUSION_TARGET = run_tum.FUSION_TARGET   # issue 9: within 3% of the calibration
-FUSION_TARGET_MET = {("rs", "no-robust"), ("rs", "fixed-focal")}
+# issue 14: on the plain flow with the defaults since AUTO's constant-focal refinement
+# starts at the zooming answer's first-order fdot = 0 point (+2.7%, NOTES-DEV decision 54)
+FUSION_TARGET_MET = {("rs", "no-robust"), ("rs", "fixed-focal"), ("plain", "default")}
 RS_READOUT = run_tum.RS_READOUT
 ACCEPT_MEDIAN_F = 0.10      # issue 6 acceptance, met on the RS-corrected flow
 
@@ -277,3 +280,4 @@ def test_fused_focal(fused, key):
     assert abs(e["f_rel"]) <= bound, (key, e["f_rel"], bound, fu)
     if key in FUSION_TARGET_MET:
         assert abs(e["f_rel"]) <= FUSION_TARGET, (key, e["f_rel"], fu)
+
