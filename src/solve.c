@@ -394,7 +394,7 @@ static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
  * normal equations do not say where f goes (the RS-corrected (5, 1): a start at 130%
  * off, answered there), so the start is its answer with fdot = 0.
  */
-static int choose_fixed(solve_ws *w)
+static int choose_fixed(solve_ws *w, int pred)
 {
     flowcal_refine_args *ra = &w->ra;
     const uint8_t *mask = w->mask;
@@ -419,7 +419,7 @@ static int choose_fixed(solve_ws *w)
             return 0; /* a significant zoom with the scene in front: no second refinement */
         }
     }
-    if (undetermined(key, sd) || !flowcal_refine_fixed_start(key, kz, &w->cx.ws->refine)) {
+    if (!pred) {
         *kz = *key;
         kz->fdot = 0;
     }
@@ -467,6 +467,16 @@ static int choose_fixed(solve_ws *w)
  * flow asks for a zoom and the constant-focal f is taken against it (the bench's
  * zooms at n = 10^4: such answers 104-167% off at 3-31 sd; with weight 1, answers over
  * 10 sd 2 -> 0, over 50% off 4 -> 2, realbench at seed 1 unchanged; decision 52).
+ * The shift Delta is f's response to fdot = 0 twice over: in the jackknife's spread
+ * (c01 / sd_fdot^2, as above) and in the fit's normal equations (the first-order
+ * constrained minimum, kz when the zooming fit fixes f: flowcal_refine_fixed_start()),
+ * which is where the constant-focal refinement goes. Under the noise model they agree;
+ * model error can make the jackknife's regression near 0 while f moves 9% (TUM-RS
+ * (4, 1): -6.8% at 3.1 sd). The doubt takes the larger (NOTES-DEV decision 55: over
+ * LMedS seeds TUM plain within 3 sd 92% -> 99%, TUM-RS 89% -> 93%, Oxford, synthetic
+ * and control unchanged; the bench's zooms at n = 1000, 25% outliers, 120 -> 107
+ * answers of 200, none over 10 sd; the jackknife's alone would cover them, the normal
+ * equations' alone answered RS-corrected and synthetic flows 52-68% off at 4-8 sd).
  * Not when the zoom lowers the cost a hundredfold
  * (fdot^2 over its s^2 H^-1 variance, per degree of freedom, >= 100: noise-free
  * flow, where both spreads are rounding and phi is noise). The variance returned,
@@ -476,7 +486,8 @@ static int choose_fixed(solve_ws *w)
  * synthetic control unchanged; AUTO on the bench's zooms answers 124 of 200, was 176.
  */
 static flowcal_real model_spread(const flowcal_key *key, const flowcal_real sd[7],
-                                 const flowcal_refine_args *ra, int full)
+                                 const flowcal_refine_args *ra, int full,
+                                 const flowcal_key *kz)
 {
     flowcal_real z2, v, r, phi, c01 = ra->cov_f_fdot;
     size_t dof = ra->used > 7u ? ra->used - 7u : 1u;
@@ -490,6 +501,14 @@ static flowcal_real model_spread(const flowcal_key *key, const flowcal_real sd[7
     phi = sd[1] * sd[1] / ra->var_fdot_h; /* the jackknife over the noise model */
     if (!(r < FLOWCAL_R(100)) || !(z2 > FLOWCAL_R(1)) || !(phi > FLOWCAL_R(1) || full)) {
         return FLOWCAL_R(0);
+    }
+    if (kz != NULL) {
+        /* the normal equations' shift b fdot (kz: flowcal_refine_fixed_start()):
+         * its spread b sd_fdot is the shift over z */
+        flowcal_real bs = (kz->f - key->f) / key->fdot * sd[1];
+        if (bs * bs > v) {
+            v = bs * bs;
+        }
     }
     return (full ? FLOWCAL_R(1) : FLOWCAL_R(1) - FLOWCAL_R(1) / phi) * v *
            (z2 - FLOWCAL_R(1));
@@ -789,17 +808,21 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
     w->averaged = 0;
     if (w->st == FLOWCAL_OK && opt->refine) {
         uint32_t it;
-        int fixed;
+        int fixed, pred = 0;
         flowcal_real spread = 0, full = 0;
         w->ra.iterations = 0;
         w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
         it = w->ra.iterations;
         w->refine_it += it;
         if (w->st == FLOWCAL_OK && w->auto_model) {
-            spread = model_spread(&w->key, w->sd, &w->ra, 0);
-            full = model_spread(&w->key, w->sd, &w->ra, 1);
+            /* the first-order fdot = 0 answer, where the zooming fit fixes f: the
+             * doubt's second estimate of the shift and choose_fixed()'s start */
+            pred = !undetermined(&w->key, w->sd) &&
+                   flowcal_refine_fixed_start(&w->key, &w->kz, &w->cx.ws->refine);
+            spread = model_spread(&w->key, w->sd, &w->ra, 0, pred ? &w->kz : NULL);
+            full = model_spread(&w->key, w->sd, &w->ra, 1, pred ? &w->kz : NULL);
         }
-        fixed = (w->st == FLOWCAL_OK && w->auto_model) ? choose_fixed(w) : 0;
+        fixed = (w->st == FLOWCAL_OK && w->auto_model) ? choose_fixed(w, pred) : 0;
         if (fixed < 0) {
             w->st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
         } else if (fixed) {

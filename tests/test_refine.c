@@ -609,7 +609,9 @@ static void test_many_samples(void **state)
  * model_average(), NOTES-DEV decision 52): ok answers over 10 f_sigma off, double /
  * float, 2 / 1 -> 0 / 0, over 50% off 7 / 11 -> 3 / 8, answers 124 / 129 -> 120 / 126
  * (float with gcc or clang -O2 -ffast-math: 0-1 and 9); bounds 1 and 10, so that each
- * build fails one of them without it.
+ * build fails one of them without it. Since the doubt also takes the shift from the
+ * fit's normal equations (decision 55), 120 / 126 -> 107 / 114 answers, none over
+ * 10 f_sigma: bound 100 (the doubt at weight 1 still fails it).
  */
 #define NA 1000
 static flowcal_flow g_flow_a[NA];
@@ -640,7 +642,7 @@ static void test_auto_zoom_outliers(void **state)
                   "f_sigma from the truth, %d over 50%%\n", NA, ok, far, half);
     assert_true(far <= 1);
     assert_true(half <= 10);
-    assert_true(ok >= 110);
+    assert_true(ok >= 100);
 }
 
 int main(void)
