@@ -140,7 +140,9 @@ typedef enum flowcal_model {
                                        answers: focal_undetermined. f_sigma then
                                        also holds the doubt between the two models
                                        (how far f moves with fdot, beyond noise,
-                                       where the jackknife sees model error) and,
+                                       by the jackknife or the fit's normal
+                                       equations, the larger, where the jackknife
+                                       sees model error) and,
                                        when fdot = 0 is taken, the zooming answer's
                                        spread weighted by its posterior probability
                                        (BIC), so a zoom that forward motion absorbs
