@@ -247,8 +247,9 @@ typedef struct flowcal_result {
      * spread when each is left out), so errors that are correlated over the image
      * (tracker, rolling shutter, large motion) count, not only independent noise;
      * s^2 H^-1 when the samples fill fewer than 6 cells. Not a bound on a bias that
-     * moves every part of the image alike. Under FLOWCAL_MODEL_AUTO f_sigma also
-     * holds the doubt between the two models (see flowcal_model). 0 for what the
+     * moves every part of the image alike. Under FLOWCAL_MODEL_AUTO f_sigma and
+     * v_dir_sigma also hold the doubt between the two models (see flowcal_model):
+     * how far f and v move between them, beyond noise. 0 for what the
      * model holds fixed; FLOWCAL_REAL_MAX where the data do not fix a parameter. */
     flowcal_real f_sigma;      /* pixels */
     flowcal_real fdot_sigma;   /* pixels per unit time */

@@ -479,39 +479,55 @@ static int choose_fixed(solve_ws *w, int pred)
  * equations' alone answered RS-corrected and synthetic flows 52-68% off at 4-8 sd).
  * Not when the zoom lowers the cost a hundredfold
  * (fdot^2 over its s^2 H^-1 variance, per degree of freedom, >= 100: noise-free
- * flow, where both spreads are rounding and phi is noise). The variance returned,
- * 0 on average where a model holds, is added to f's whichever model AUTO answers in.
- * Measured (NOTES-DEV decision 49): TUM plain within 3 sd 83% -> 92%, RS-corrected
- * 75% -> 90%, wrong basins 4 -> 2 (their answers now focal_undetermined), the
- * synthetic control unchanged; AUTO on the bench's zooms answers 124 of 200, was 176.
+ * flow, where both spreads are rounding and phi is noise). model_weight() returns
+ * the weight times (z^2 - 1) / z^2, so that the doubt is that times Delta^2 (shift2()),
+ * 0 on average where a model holds; conclude() adds it to f's variance whichever model
+ * AUTO answers in. Measured (NOTES-DEV decision 49): TUM plain within 3 sd 83% -> 92%,
+ * RS-corrected 75% -> 90%, wrong basins 4 -> 2 (their answers now
+ * focal_undetermined), the synthetic control unchanged; AUTO on the bench's zooms
+ * answers 124 of 200, was 176. The same weight times the squared angle between the
+ * two models' v (the constant-focal refinement's, or its first-order start's) goes
+ * into v's variance (decision 56: realbench at seed 1, v within 3 v_dir_sigma of the
+ * truth TUM plain 1 -> 7 of 14, TUM-RS 4 -> 7 of 9, synthetic 28 -> 30 of 32, the
+ * control 26 of 26 with 14 -> 15 within 1; f unchanged everywhere).
  */
-static flowcal_real model_spread(const flowcal_key *key, const flowcal_real sd[7],
-                                 const flowcal_refine_args *ra, int full,
-                                 const flowcal_key *kz)
+static flowcal_real model_weight(const flowcal_key *key, const flowcal_real sd[7],
+                                 const flowcal_refine_args *ra, int full)
 {
-    flowcal_real z2, v, r, phi, c01 = ra->cov_f_fdot;
+    flowcal_real z2, r, phi;
     size_t dof = ra->used > 7u ? ra->used - 7u : 1u;
     if (!(sd[1] > 0) || !(sd[1] < FLOWCAL_REAL_MAX) || !(sd[0] < FLOWCAL_REAL_MAX) ||
         !(ra->var_fdot_h > 0) || !(ra->var_fdot_h < FLOWCAL_REAL_MAX)) {
         return FLOWCAL_R(0);
     }
     z2 = (key->fdot / sd[1]) * (key->fdot / sd[1]);
-    v = (c01 / sd[1]) * (c01 / sd[1]);
     r = key->fdot * key->fdot / ra->var_fdot_h / (flowcal_real)dof; /* the zoom's effect */
     phi = sd[1] * sd[1] / ra->var_fdot_h; /* the jackknife over the noise model */
     if (!(r < FLOWCAL_R(100)) || !(z2 > FLOWCAL_R(1)) || !(phi > FLOWCAL_R(1) || full)) {
         return FLOWCAL_R(0);
     }
-    if (kz != NULL) {
-        /* the normal equations' shift b fdot (kz: flowcal_refine_fixed_start()):
-         * its spread b sd_fdot is the shift over z */
-        flowcal_real bs = (kz->f - key->f) / key->fdot * sd[1];
-        if (bs * bs > v) {
-            v = bs * bs;
-        }
+    return (full ? FLOWCAL_R(1) : FLOWCAL_R(1) - FLOWCAL_R(1) / phi) *
+           (FLOWCAL_R(1) - FLOWCAL_R(1) / z2);
+}
+
+/* f's shift under fdot = 0, squared: the jackknife's c01 fdot / sd_fdot^2, or the
+ * normal equations' (kz: flowcal_refine_fixed_start(), NULL without), the larger. */
+static flowcal_real shift2(const flowcal_key *key, const flowcal_real sd[7],
+                           const flowcal_refine_args *ra, const flowcal_key *kz)
+{
+    flowcal_real d = ra->cov_f_fdot / sd[1] * (key->fdot / sd[1]), d2 = d * d;
+    if (kz != NULL && (kz->f - key->f) * (kz->f - key->f) > d2) {
+        d2 = (kz->f - key->f) * (kz->f - key->f);
     }
-    return (full ? FLOWCAL_R(1) : FLOWCAL_R(1) - FLOWCAL_R(1) / phi) * v *
-           (z2 - FLOWCAL_R(1));
+    return d2;
+}
+
+/* The angle between two answers' directions of translation, squared (radians). */
+static flowcal_real angle2(const flowcal_real a[3], const flowcal_real b[3])
+{
+    flowcal_real c = FLOWCAL_FABS(a[0] * b[0] + a[1] * b[1] + a[2] * b[2]), t;
+    t = FLOWCAL_ACOS(c < FLOWCAL_R(1) ? c : FLOWCAL_R(1));
+    return t * t;
 }
 
 /* Steps of IRLS after J1. With the refinement after it the fit only has to seed the
@@ -809,7 +825,7 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
     if (w->st == FLOWCAL_OK && opt->refine) {
         uint32_t it;
         int fixed, pred = 0;
-        flowcal_real spread = 0, full = 0;
+        flowcal_real spread = 0, full = 0, weight = 0, weight_full = 0, vspread = 0;
         w->ra.iterations = 0;
         w->st = finish_key(&w->ra, opt, w->mask, &w->key, w->sd, w->cx.ws);
         it = w->ra.iterations;
@@ -819,10 +835,20 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
              * doubt's second estimate of the shift and choose_fixed()'s start */
             pred = !undetermined(&w->key, w->sd) &&
                    flowcal_refine_fixed_start(&w->key, &w->kz, &w->cx.ws->refine);
-            spread = model_spread(&w->key, w->sd, &w->ra, 0, pred ? &w->kz : NULL);
-            full = model_spread(&w->key, w->sd, &w->ra, 1, pred ? &w->kz : NULL);
+            weight = model_weight(&w->key, w->sd, &w->ra, 0);
+            weight_full = model_weight(&w->key, w->sd, &w->ra, 1);
+            if (weight_full > 0) {
+                const flowcal_real d2 = shift2(&w->key, w->sd, &w->ra, pred ? &w->kz : NULL);
+                spread = weight * d2;
+                full = weight_full * d2;
+            }
         }
         fixed = (w->st == FLOWCAL_OK && w->auto_model) ? choose_fixed(w, pred) : 0;
+        if (fixed > 0 || (fixed == 0 && pred)) {
+            /* v's share of the doubt: the angle between the two models' answers (kz:
+             * the constant-focal refinement, or its first-order start) */
+            vspread = (fixed == 2 ? weight_full : weight) * angle2(w->key.v, w->kz.v);
+        }
         if (fixed < 0) {
             w->st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
         } else if (fixed) {
@@ -840,6 +866,9 @@ FLOWCAL_NOINLINE static void conclude(solve_ws *w)
         if (w->st == FLOWCAL_OK && spread > 0 && w->sd[0] < FLOWCAL_REAL_MAX) {
             w->sd[0] = (spread < FLOWCAL_REAL_MAX) ? FLOWCAL_SQRT(w->sd[0] * w->sd[0] + spread)
                                                    : FLOWCAL_REAL_MAX;
+        }
+        if (w->st == FLOWCAL_OK && vspread > 0 && w->sd[5] < FLOWCAL_REAL_MAX) {
+            w->sd[5] = FLOWCAL_SQRT(w->sd[5] * w->sd[5] + vspread);
         }
     }
     if (w->st == FLOWCAL_OK && opt->refine && opt->model != FLOWCAL_MODEL_KNOWN_FOCAL &&

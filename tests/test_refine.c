@@ -600,7 +600,7 @@ static void test_many_samples(void **state)
  * these 200 scenes, ok answers more than 10 f_sigma from the truth: double 7 without
  * that check, 3 with it; float 3 and 2. Bound 4: the double build fails without it.
  * The answers: 176 of 200 before AUTO's f_sigma held its doubt between the models
- * (solve.c model_spread(), NOTES-DEV decision 49); with it 124 (double) / 128
+ * (solve.c model_weight(), NOTES-DEV decision 49); with it 124 (double) / 128
  * (float), the others focal_undetermined: on these scenes fdot = 0 moves f by 30-150%
  * (forward motion absorbs the zoom), and the jackknife's own noise reads as model
  * error on about half of them. FREE answers 167 here. Bound 110: a doubt that

@@ -301,3 +301,23 @@ def test_default_sigma_covers(runs):
                 out.append((tag, r["k"], r["s"], z))
     assert seen >= 18, seen
     assert len(out) <= 1, out
+
+
+def test_default_v_sigma_covers(runs):
+    """v_dir_sigma holds the doubt between AUTO's models too (NOTES-DEV decision 56): the
+    angle between the zooming and the constant-focal answers' v. Of the default's 23
+    answers on both flows, v within 3 v_dir_sigma of the truth's direction (as a line):
+    5 before (2 of 14 plain, 3 of 9 RS-corrected: 8-15 degrees off at 1-3 degrees of
+    sigma), 13 with it (7 and 6); bound 11. The rest are partly the mocap truth's own
+    error over the 10 ms window, partly the two wrong basins (48 and 32 degrees)."""
+    hit = seen = 0
+    for tag in ("plain", "rs"):
+        for r in runs[tag]["rows"]:
+            o = r["solves"]["default"]
+            if o["status"] != "ok" or o.get("v_dir_sigma_deg") is None:
+                continue
+            seen += 1
+            a = o["err"]["v_deg"]
+            hit += min(a, 180.0 - a) <= 3 * o["v_dir_sigma_deg"]
+    assert seen >= 18, seen
+    assert hit >= 11, (hit, seen)
