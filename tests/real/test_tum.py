@@ -321,3 +321,13 @@ def test_default_v_sigma_covers(runs):
             hit += min(a, 180.0 - a) <= 3 * o["v_dir_sigma_deg"]
     assert seen >= 18, seen
     assert hit >= 11, (hit, seen)
+
+
+def test_default_constant_focal_start(runs):
+    """AUTO's constant-focal refinement starts at the zooming fit's first-order fdot = 0
+    minimum (NOTES-DEV decision 54): on the plain flow (7, 1) and (6, 2) reach
+    --fixed-focal's answer (-23%, -10%) instead of stopping where fdot = 0 keeps under
+    half the zoom's samples (focal_undetermined). The default answers 14 of 15 frames
+    (12 at 44255ad); bound 13."""
+    sm = run_tum.summary(runs["plain"], "default")["all"]
+    assert sm["ok"] >= 13, sm
