@@ -296,8 +296,8 @@ def test_default_sigma_covers(runs):
             if o["status"] != "ok":
                 continue
             seen += 1
-            z = abs(o["err"]["f_rel"]) * r["f_true"] / o["f_sigma"] if "f_true" in r else None
-            if z is None or z > 3:
+            z = abs(o["err"]["f_rel"]) * r["f_true"] / o["f_sigma"]
+            if z > 3:
                 out.append((tag, r["k"], r["s"], z))
     assert seen >= 18, seen
     assert len(out) <= 1, out
