@@ -130,6 +130,7 @@ typedef struct solve_ws {
     flowcal_real *scratch;    /* n reals */
     uint8_t *mask;            /* n bytes: the inliers */
     flowcal_real ks2, c2_lm;  /* the noise ratio squared in Tc; the refinement's c^2 */
+    flowcal_real cost_lm;     /* the winning start's Tukey cost at c2_lm */
     flowcal_real averaged;    /* AUTO's variance of f from the model it did not take */
     flowcal_status st;        /* the last stage's */
     uint32_t iterations, refine_it;
@@ -139,7 +140,7 @@ typedef struct solve_ws {
 
 /* The public size counts this and the stages' arrays: FLOWCAL_WORKSPACE_SCRATCH_REALS
  * is every real of both exactly (the context's 5, LMedS's 11, the refinements'
- * problem's 4 and the stages' 3 included), the options are sizeof(flowcal_options),
+ * problem's 4 and the stages' 4 included), the options are sizeof(flowcal_options),
  * and FLOWCAL_WORKSPACE_STATE_WORDS words of pointer size hold the context's pointers
  * and counts (6), LMedS's sample count, the refinements' problem's pointers and counts
  * (13), the stages' arrays, status, counts and flags (10 words of 4 bytes) and the
@@ -393,7 +394,26 @@ static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
  * on constant-focal scenes at n = 1000). Where the zooming fit does not fix f, its
  * normal equations do not say where f goes (the RS-corrected (5, 1): a start at 130%
  * off, answered there), so the start is its answer with fdot = 0.
+ * The Wald test reads the cost as a quadratic around the zoom's answer. Model error
+ * (a rolling shutter, a tracker's correlated error) bends it: on TUM's prime lens the
+ * constant-focal refinement's cost is 15x closer to the zoom's than the quadratic
+ * says, and the zoom taken there had v 132-148 degrees off. Where the jackknife shows
+ * that error (phi, its variance of fdot over the noise model's, beyond
+ * PHI_MODEL_ERROR: the jackknife's 9 cells give its variance 8 degrees of freedom, and
+ * chi^2_8 / 8 passes 3.27 with probability 0.001), a significant zoom gets a second test: the quasi-likelihood
+ * ratio, the refined costs' difference over the zoom's residual variance and phi,
+ * against the same log n. On white noise phi is mostly near 1 and the Wald test alone
+ * decides, as it should where forward motion lets a constant focal length fit nearly
+ * as well at an f 30-150% off (the bench's true zooms; their phi reaches 8 on 1 scene
+ * in 100, so the second test runs there too). Where the two tests disagree both
+ * models are answers the flow holds, and f's variance takes the whole difference of
+ * their f squared besides the average: the bench's zooms that the second test turns
+ * to fdot = 0 are then focal_undetermined rather than ok and 50% off (n = 1000: over
+ * 50% off 6 -> 3 of 109 -> 106 answers; float 12 -> 8 of 116 -> 112). Measured
+ * (NOTES-DEV decision 57): over LMedS seeds 1-8, TUM plain wrong basins 10 -> 3 of
+ * 105 -> 108 answers, AUTO's zooms on the prime lens 34 -> 16 (RS-corrected 41 -> 33).
  */
+#define PHI_MODEL_ERROR FLOWCAL_R(3.3)
 static int choose_fixed(solve_ws *w, int pred)
 {
     flowcal_refine_args *ra = &w->ra;
@@ -411,11 +431,16 @@ static int choose_fixed(solve_ws *w, int pred)
                       : (key->fdot != 0)          ? FLOWCAL_REAL_MAX
                                                   : FLOWCAL_R(0);
     const size_t slack = used / 50u + 2u;
+    const flowcal_real vh = ra->var_fdot_h, logn = FLOWCAL_LOG((flowcal_real)used);
+    /* the jackknife's variance of fdot over the noise model's (model_weight()'s phi) */
+    const flowcal_real phi =
+        (vh > 0 && vh < FLOWCAL_REAL_MAX && sd[1] < FLOWCAL_REAL_MAX) ? sd[1] * sd[1] / vh : 0;
     size_t back = 0;
-    int test = z2 < FLOWCAL_LOG((flowcal_real)used);
+    int test = z2 < logn, second = 0;
     if (!test) {
         back = behind(flow, n, mask, Tc, key);
-        if (back <= slack) {
+        second = c2 > 0 && phi > PHI_MODEL_ERROR;
+        if (back <= slack && !second) {
             return 0; /* a significant zoom with the scene in front: no second refinement */
         }
     }
@@ -432,6 +457,20 @@ static int choose_fixed(solve_ws *w, int pred)
         return 0; /* the zooming answer stands */
     }
     w->refine_it += ra->iterations;
+    if (second) {
+        /* the quasi-likelihood ratio: the Tukey costs' difference (both at c2, over all
+         * samples) in units of the zoom's residual variance, over the dispersion phi */
+        const size_t dof = w->used_lm > 7u ? w->used_lm - 7u : 1u;
+        const flowcal_real s2 = FLOWCAL_R(2) * w->cost_lm / (flowcal_real)dof;
+        const flowcal_real q = (s2 > 0) ? FLOWCAL_R(2) * (ra->cost - w->cost_lm) / (s2 * phi)
+                                        : FLOWCAL_REAL_MAX;
+        if (q < logn) {
+            test = 1;
+            z2 = (q > 0) ? q : FLOWCAL_R(0);
+        } else if (back <= slack) {
+            return 0; /* the zoom stands by both tests, the scene in front */
+        }
+    }
     if (c2 > 0 && 2u * ra->used < w->used_lm) {
         /* A constant focal length that keeps under half the samples the zoom keeps
          * within the same Tukey cutoff does not describe this flow, and the zoom
@@ -444,6 +483,9 @@ static int choose_fixed(solve_ws *w, int pred)
     }
     if (test) {
         w->averaged = model_average(z2, used, sd[0], key->f - kz->f);
+        if (second) {
+            w->averaged += (key->f - kz->f) * (key->f - kz->f);
+        }
     }
     return test ? 1 : (back > behind(flow, n, mask, Tc, kz) + slack) ? 2 : 0;
 }
@@ -635,6 +677,7 @@ FLOWCAL_NOINLINE static solve_ws *start(const flowcal_flow *flow, size_t n, cons
     w->st = FLOWCAL_OK;
     w->ks2 = 0;
     w->c2_lm = 0;
+    w->cost_lm = 0;
     w->lm.samples = 0;
     w->lm.sigma = 0;
     w->iterations = 0;
@@ -798,6 +841,7 @@ FLOWCAL_NOINLINE static void refine_starts(solve_ws *w)
             it2 += w->ra.iterations;
         }
     }
+    w->cost_lm = have2 ? w->ra.cost : cost;
     if (have2) {
         w->key = w->k2;
         w->refine_it = it2;

@@ -331,3 +331,26 @@ def test_default_constant_focal_start(runs):
     (12 at 44255ad); bound 13."""
     sm = run_tum.summary(runs["plain"], "default")["all"]
     assert sm["ok"] >= 13, sm
+
+
+def test_default_no_wrong_basin(runs):
+    """Issue 14, item 3: v pointing backwards must be caught. Where the jackknife shows
+    model error, AUTO's zoom must also pass a quasi-likelihood ratio against the
+    constant-focal refinement (NOTES-DEV decision 57): the plain (1, 1) and (2, 2),
+    zooms with v 126 and 149 degrees off at 5be6e5c, are now constant-focal answers
+    with v on the right side. Of the default's answers on both flows, none has v more
+    than 90 degrees from the truth; and AUTO, on this prime lens, zooms on at most 6 of
+    them (10 of 23 before)."""
+    back, zooms, seen = [], 0, 0
+    for tag in ("plain", "rs"):
+        for r in runs[tag]["rows"]:
+            o = r["solves"]["default"]
+            if o["status"] != "ok":
+                continue
+            seen += 1
+            zooms += o.get("model") == "free"
+            if o["err"]["v_deg"] > 90:
+                back.append((tag, r["k"], r["s"], o["err"]["v_deg"]))
+    assert seen >= 18, seen
+    assert not back, back
+    assert zooms <= 6, (zooms, seen)
