@@ -131,7 +131,10 @@ typedef enum flowcal_model {
                                        significant, (fdot / fdot_sigma)^2 > log(n)
                                        (a Wald test with BIC's penalty), and its
                                        answer puts no more of the inliers behind the
-                                       camera than fdot = 0 does. When the flow does
+                                       camera than fdot = 0 does; where the jackknife
+                                       shows model error, the refined costs of both
+                                       models must also differ by more than log(n)
+                                       (a quasi-likelihood ratio). When the flow does
                                        not fix fdot (zoom and forward motion explain
                                        the same radial flow) fdot = 0 is assumed: a
                                        zooming lens then needs FREE, which answers

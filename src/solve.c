@@ -413,7 +413,18 @@ static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
  * (NOTES-DEV decision 57): over LMedS seeds 1-8, TUM plain wrong basins 10 -> 3 of
  * 105 -> 108 answers, AUTO's zooms on the prime lens 34 -> 16 (RS-corrected 41 -> 33).
  */
+/* The quasi-likelihood ratio of fdot = 0 against the zoom: the Tukey costs' difference
+ * (both at c2_lm, over all samples) in units of the zoom's residual variance, over the
+ * dispersion phi. */
+static flowcal_real qlr(const solve_ws *w, flowcal_real cost_fixed, flowcal_real phi)
+{
+    const size_t dof = w->used_lm > 7u ? w->used_lm - 7u : 1u;
+    const flowcal_real s2 = FLOWCAL_R(2) * w->cost_lm / (flowcal_real)dof;
+    return (s2 > 0) ? FLOWCAL_R(2) * (cost_fixed - w->cost_lm) / (s2 * phi) : FLOWCAL_REAL_MAX;
+}
+
 #define PHI_MODEL_ERROR FLOWCAL_R(3.3)
+#define PROBE_ITERATIONS 5u
 static int choose_fixed(solve_ws *w, int pred)
 {
     flowcal_refine_args *ra = &w->ra;
@@ -436,10 +447,11 @@ static int choose_fixed(solve_ws *w, int pred)
     const flowcal_real phi =
         (vh > 0 && vh < FLOWCAL_REAL_MAX && sd[1] < FLOWCAL_REAL_MAX) ? sd[1] * sd[1] / vh : 0;
     size_t back = 0;
-    int test = z2 < logn, second = 0;
+    int test = z2 < logn, second = 0, only = 0;
     if (!test) {
         back = behind(flow, n, mask, Tc, key);
         second = c2 > 0 && phi > PHI_MODEL_ERROR;
+        only = second && back <= slack;
         if (back <= slack && !second) {
             return 0; /* a significant zoom with the scene in front: no second refinement */
         }
@@ -451,19 +463,31 @@ static int choose_fixed(solve_ws *w, int pred)
     ra->use = (c2 > 0) ? NULL : mask;
     ra->c2 = c2;
     ra->model = FLOWCAL_MODEL_FIXED_FOCAL;
-    ra->max_iterations = w->opt.max_iterations;
+    /* for the second test alone, a probe first: the LM's cost only falls, so a probe
+     * whose ratio is not under log n leaves the zoom standing (on the bench's zooms at
+     * n = 1000 the full refinement there cost 13% more instructions; the probe 7%, with
+     * the same answers on realbench over LMedS seeds 1-8 and on test_refine's zooms) */
+    ra->max_iterations = (only && w->opt.max_iterations > PROBE_ITERATIONS)
+                             ? PROBE_ITERATIONS
+                             : w->opt.max_iterations;
     ra->iterations = 0;
     if (used <= 7u || flowcal_refine(ra, kz, NULL, &w->cx.ws->refine) != FLOWCAL_OK) {
         return 0; /* the zooming answer stands */
     }
     w->refine_it += ra->iterations;
     if (second) {
-        /* the quasi-likelihood ratio: the Tukey costs' difference (both at c2, over all
-         * samples) in units of the zoom's residual variance, over the dispersion phi */
-        const size_t dof = w->used_lm > 7u ? w->used_lm - 7u : 1u;
-        const flowcal_real s2 = FLOWCAL_R(2) * w->cost_lm / (flowcal_real)dof;
-        const flowcal_real q = (s2 > 0) ? FLOWCAL_R(2) * (ra->cost - w->cost_lm) / (s2 * phi)
-                                        : FLOWCAL_REAL_MAX;
+        flowcal_real q = qlr(w, ra->cost, phi);
+        if (q < logn && ra->iterations == ra->max_iterations &&
+            ra->max_iterations < w->opt.max_iterations) {
+            /* decided: the rest of the refinement for the answer itself */
+            ra->max_iterations = w->opt.max_iterations - ra->max_iterations;
+            ra->iterations = 0;
+            if (flowcal_refine(ra, kz, NULL, &w->cx.ws->refine) != FLOWCAL_OK) {
+                return 0;
+            }
+            w->refine_it += ra->iterations;
+            q = qlr(w, ra->cost, phi);
+        }
         if (q < logn) {
             test = 1;
             z2 = (q > 0) ? q : FLOWCAL_R(0);
@@ -576,7 +600,6 @@ static flowcal_real angle2(const flowcal_real a[3], const flowcal_real b[3])
  * closed form: a few steps do that, and the refinement minimises the same Sampson
  * distances over theta; without it, IRLS to convergence. */
 #define FIT_STEPS 3u
-#define PROBE_ITERATIONS 5u
 static uint32_t fit_steps(const flowcal_options *opt)
 {
     return (opt->refine && opt->max_iterations > FIT_STEPS) ? FIT_STEPS
