@@ -611,7 +611,9 @@ static void test_many_samples(void **state)
  * (float with gcc or clang -O2 -ffast-math: 0-1 and 9); bounds 1 and 10, so that each
  * build fails one of them without it. Since the doubt also takes the shift from the
  * fit's normal equations (decision 55), 120 / 126 -> 107 / 114 answers, none over
- * 10 f_sigma: bound 100 (the doubt at weight 1 still fails it).
+ * 10 f_sigma: bound 100 (the doubt at weight 1 still fails it). With AUTO's second
+ * test where the jackknife shows model error (decision 57): 106 / 112, over 50% off
+ * 3 / 8; without its whole-difference term in f's variance 6 / 12 (float fails).
  */
 #define NA 1000
 static flowcal_flow g_flow_a[NA];
