@@ -35,7 +35,9 @@ every frame k and step s (s = 1, 2, 3 where possible):
     the RS-corrected flow with --fixed-focal and --no-robust;
   * issue 14's honesty of f_sigma: of the default's answers on both flows, at most one
     is more than 3 f_sigma from the truth (2 of 23 at f1ddda8; 0 of 23 since the doubt
-    between AUTO's models also takes the fit's normal equations, NOTES-DEV decision 55).
+    between AUTO's models also takes the fit's normal equations, NOTES-DEV decision 55);
+  * issue 14's wrong basins: no default answer with v over 90 degrees off, and AUTO
+    zooms on few of the answers of this prime lens (decision 57).
 Re-record after a deliberate change: FLOWCAL_TUM_RECORD=1 python3 -m pytest tests/real -q -s
 prints the new tables.
 """
@@ -122,7 +124,8 @@ RECORDED_FUSION = {  # flowcal 7f34105
 }
 FUSION_TARGET = run_tum.FUSION_TARGET   # issue 9: within 3% of the calibration
 # (the plain flow with the defaults met it at +2.7% after NOTES-DEV decision 54, and
-# is at +3.8% since decision 55 reweighted its frames: not held here)
+# is at +3.8-4.3% since decisions 55 and 57 reweighted its frames: not held here; the
+# model's own optimum on the plain flow fuses to +5.5-7.0%, decision 58)
 FUSION_TARGET_MET = {("rs", "no-robust"), ("rs", "fixed-focal")}
 RS_READOUT = run_tum.RS_READOUT
 ACCEPT_MEDIAN_F = 0.10      # issue 6 acceptance, met on the RS-corrected flow
