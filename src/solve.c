@@ -369,6 +369,16 @@ static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
            !(key->f < FLOWCAL_F_AFFINE);
 }
 
+/* The quasi-likelihood ratio of fdot = 0 against the zoom: the Tukey costs' difference
+ * (both at c2_lm, over all samples) in units of the zoom's residual variance, over the
+ * dispersion phi. */
+static flowcal_real qlr(const solve_ws *w, flowcal_real cost_fixed, flowcal_real phi)
+{
+    const size_t dof = w->used_lm > 7u ? w->used_lm - 7u : 1u;
+    const flowcal_real s2 = FLOWCAL_R(2) * w->cost_lm / (flowcal_real)dof;
+    return (s2 > 0) ? FLOWCAL_R(2) * (cost_fixed - w->cost_lm) / (s2 * phi) : FLOWCAL_REAL_MAX;
+}
+
 /*
  * FLOWCAL_MODEL_AUTO: fdot = 0 unless the flow asks for it. Given the zooming model's
  * answer key with its standard deviations sd (the normal equations on the inliers), the
@@ -399,13 +409,14 @@ static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
  * constant-focal refinement's cost is 15x closer to the zoom's than the quadratic
  * says, and the zoom taken there had v 132-148 degrees off. Where the jackknife shows
  * that error (phi, its variance of fdot over the noise model's, beyond
- * PHI_MODEL_ERROR: the jackknife's 9 cells give its variance 8 degrees of freedom, and
- * chi^2_8 / 8 passes 3.27 with probability 0.001), a significant zoom gets a second test: the quasi-likelihood
- * ratio, the refined costs' difference over the zoom's residual variance and phi,
- * against the same log n. On white noise phi is mostly near 1 and the Wald test alone
- * decides, as it should where forward motion lets a constant focal length fit nearly
- * as well at an f 30-150% off (the bench's true zooms; their phi reaches 8 on 1 scene
- * in 100, so the second test runs there too). Where the two tests disagree both
+ * PHI_MODEL_ERROR: the jackknife's 9 cells give its variance 8 degrees of freedom,
+ * and chi^2_8 / 8 passes 3.27 with probability 0.001), a significant zoom gets a
+ * second test: the quasi-likelihood ratio qlr(), the refined costs' difference over
+ * the zoom's residual variance and phi, against the same log n. On white noise phi
+ * is mostly near 1 and the Wald test alone decides, as it should where forward motion
+ * lets a constant focal length fit nearly as well at an f 30-150% off (the bench's
+ * true zooms; their phi reaches 8 on 1 scene in 100, so the second test runs there
+ * too). Where the two tests disagree both
  * models are answers the flow holds, and f's variance takes the whole difference of
  * their f squared besides the average: the bench's zooms that the second test turns
  * to fdot = 0 are then focal_undetermined rather than ok and 50% off (n = 1000: over
@@ -413,16 +424,6 @@ static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
  * (NOTES-DEV decision 57): over LMedS seeds 1-8, TUM plain wrong basins 10 -> 3 of
  * 105 -> 108 answers, AUTO's zooms on the prime lens 34 -> 16 (RS-corrected 41 -> 33).
  */
-/* The quasi-likelihood ratio of fdot = 0 against the zoom: the Tukey costs' difference
- * (both at c2_lm, over all samples) in units of the zoom's residual variance, over the
- * dispersion phi. */
-static flowcal_real qlr(const solve_ws *w, flowcal_real cost_fixed, flowcal_real phi)
-{
-    const size_t dof = w->used_lm > 7u ? w->used_lm - 7u : 1u;
-    const flowcal_real s2 = FLOWCAL_R(2) * w->cost_lm / (flowcal_real)dof;
-    return (s2 > 0) ? FLOWCAL_R(2) * (cost_fixed - w->cost_lm) / (s2 * phi) : FLOWCAL_REAL_MAX;
-}
-
 #define PHI_MODEL_ERROR FLOWCAL_R(3.3)
 #define PROBE_ITERATIONS 5u
 static int choose_fixed(solve_ws *w, int pred)
