@@ -287,22 +287,21 @@ def test_fused_focal(fused, key):
         assert abs(e["f_rel"]) <= FUSION_TARGET, (key, e["f_rel"], fu)
 
 
+def default_answers(runs):
+    """(tag, row, solve) of every ok default answer on both flows (23 at seed 1)."""
+    return [(tag, r, r["solves"]["default"]) for tag in ("plain", "rs")
+            for r in runs[tag]["rows"] if r["solves"]["default"]["status"] == "ok"]
+
+
 def test_default_sigma_covers(runs):
     """Issue 14: >= 90% of the answers within 3 f_sigma of the truth on real flow. Over
     the default's answers on the plain and the RS-corrected flow (23 at seed 1): at most
     one outside (decision 55: none; at f1ddda8 two, the plain (3, 2) at 5.2 and the
     RS-corrected (4, 1) at 3.1 f_sigma)."""
-    out, seen = [], 0
-    for tag in ("plain", "rs"):
-        for r in runs[tag]["rows"]:
-            o = r["solves"]["default"]
-            if o["status"] != "ok":
-                continue
-            seen += 1
-            z = abs(o["err"]["f_rel"]) * r["f_true"] / o["f_sigma"]
-            if z > 3:
-                out.append((tag, r["k"], r["s"], z))
-    assert seen >= 18, seen
+    got = default_answers(runs)
+    out = [(tag, r["k"], r["s"], z) for tag, r, o in got
+           for z in [abs(o["err"]["f_rel"]) * r["f_true"] / o["f_sigma"]] if z > 3]
+    assert len(got) >= 18, len(got)
     assert len(out) <= 1, out
 
 
@@ -313,17 +312,11 @@ def test_default_v_sigma_covers(runs):
     5 before (2 of 14 plain, 3 of 9 RS-corrected: 8-15 degrees off at 1-3 degrees of
     sigma), 13 with it (7 and 6); bound 11. The rest are partly the mocap truth's own
     error over the 10 ms window, partly the two wrong basins (48 and 32 degrees)."""
-    hit = seen = 0
-    for tag in ("plain", "rs"):
-        for r in runs[tag]["rows"]:
-            o = r["solves"]["default"]
-            if o["status"] != "ok" or o.get("v_dir_sigma_deg") is None:
-                continue
-            seen += 1
-            a = o["err"]["v_deg"]
-            hit += min(a, 180.0 - a) <= 3 * o["v_dir_sigma_deg"]
-    assert seen >= 18, seen
-    assert hit >= 11, (hit, seen)
+    got = [o for _, _, o in default_answers(runs) if o.get("v_dir_sigma_deg") is not None]
+    hit = sum(min(o["err"]["v_deg"], 180.0 - o["err"]["v_deg"]) <= 3 * o["v_dir_sigma_deg"]
+              for o in got)
+    assert len(got) >= 18, len(got)
+    assert hit >= 11, (hit, len(got))
 
 
 def test_default_constant_focal_start(runs):
@@ -344,16 +337,10 @@ def test_default_no_wrong_basin(runs):
     with v on the right side. Of the default's answers on both flows, none has v more
     than 90 degrees from the truth; and AUTO, on this prime lens, zooms on at most 6 of
     them (10 of 23 before)."""
-    back, zooms, seen = [], 0, 0
-    for tag in ("plain", "rs"):
-        for r in runs[tag]["rows"]:
-            o = r["solves"]["default"]
-            if o["status"] != "ok":
-                continue
-            seen += 1
-            zooms += o.get("model") == "free"
-            if o["err"]["v_deg"] > 90:
-                back.append((tag, r["k"], r["s"], o["err"]["v_deg"]))
-    assert seen >= 18, seen
+    got = default_answers(runs)
+    back = [(tag, r["k"], r["s"], o["err"]["v_deg"]) for tag, r, o in got
+            if o["err"]["v_deg"] > 90]
+    zooms = sum(o.get("model") == "free" for _, _, o in got)
+    assert len(got) >= 18, len(got)
     assert not back, back
-    assert zooms <= 6, (zooms, seen)
+    assert zooms <= 6, (zooms, len(got))
