@@ -369,6 +369,17 @@ static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
            !(key->f < FLOWCAL_F_AFFINE);
 }
 
+/* phi, the jackknife's variance of fdot (sd[1]^2) over the noise model's (s^2 H^-1,
+ * ra->var_fdot_h): 1 where independent noise is all there is; 0 where either is not
+ * defined. AUTO's second test (choose_fixed()) and its doubt (model_weight()) read it. */
+static flowcal_real dispersion(const flowcal_real sd[7], const flowcal_refine_args *ra)
+{
+    const flowcal_real vh = ra->var_fdot_h;
+    return (sd[1] > 0 && sd[1] < FLOWCAL_REAL_MAX && vh > 0 && vh < FLOWCAL_REAL_MAX)
+               ? sd[1] * sd[1] / vh
+               : FLOWCAL_R(0);
+}
+
 /* The quasi-likelihood ratio of fdot = 0 against the zoom: the Tukey costs' difference
  * (both at c2_lm, over all samples) in units of the zoom's residual variance, over the
  * dispersion phi. */
@@ -416,11 +427,11 @@ static flowcal_real qlr(const solve_ws *w, flowcal_real cost_fixed, flowcal_real
  * is mostly near 1 and the Wald test alone decides, as it should where forward motion
  * lets a constant focal length fit nearly as well at an f 30-150% off (the bench's
  * true zooms; their phi reaches 8 on 1 scene in 100, so the second test runs there
- * too). Where the two tests disagree both
- * models are answers the flow holds, and f's variance takes the whole difference of
- * their f squared besides the average: the bench's zooms that the second test turns
- * to fdot = 0 are then focal_undetermined rather than ok and 50% off (n = 1000: over
- * 50% off 6 -> 3 of 109 -> 106 answers; float 12 -> 8 of 116 -> 112). Measured
+ * too). Where the two tests disagree both models are answers the flow holds, and f's
+ * variance takes the whole difference of their f squared besides the average: the
+ * bench's zooms that the second test turns to fdot = 0 are then focal_undetermined
+ * rather than ok and 50% off (n = 1000: over 50% off 6 -> 3 of 109 -> 106 answers;
+ * float 12 -> 8 of 116 -> 112). Measured
  * (NOTES-DEV decision 57): over LMedS seeds 1-8, TUM plain wrong basins 10 -> 3 of
  * 105 -> 108 answers, AUTO's zooms on the prime lens 34 -> 16 (RS-corrected 41 -> 33).
  */
@@ -443,10 +454,7 @@ static int choose_fixed(solve_ws *w, int pred)
                       : (key->fdot != 0)          ? FLOWCAL_REAL_MAX
                                                   : FLOWCAL_R(0);
     const size_t slack = used / 50u + 2u;
-    const flowcal_real vh = ra->var_fdot_h, logn = FLOWCAL_LOG((flowcal_real)used);
-    /* the jackknife's variance of fdot over the noise model's (model_weight()'s phi) */
-    const flowcal_real phi =
-        (vh > 0 && vh < FLOWCAL_REAL_MAX && sd[1] < FLOWCAL_REAL_MAX) ? sd[1] * sd[1] / vh : 0;
+    const flowcal_real logn = FLOWCAL_LOG((flowcal_real)used), phi = dispersion(sd, ra);
     size_t back = 0;
     int test = z2 < logn, second = 0, only = 0;
     if (!test) {
@@ -561,15 +569,14 @@ static int choose_fixed(solve_ws *w, int pred)
 static flowcal_real model_weight(const flowcal_key *key, const flowcal_real sd[7],
                                  const flowcal_refine_args *ra, int full)
 {
-    flowcal_real z2, r, phi;
+    const flowcal_real phi = dispersion(sd, ra);
+    flowcal_real z2, r;
     size_t dof = ra->used > 7u ? ra->used - 7u : 1u;
-    if (!(sd[1] > 0) || !(sd[1] < FLOWCAL_REAL_MAX) || !(sd[0] < FLOWCAL_REAL_MAX) ||
-        !(ra->var_fdot_h > 0) || !(ra->var_fdot_h < FLOWCAL_REAL_MAX)) {
+    if (!(phi > 0) || !(sd[0] < FLOWCAL_REAL_MAX)) {
         return FLOWCAL_R(0);
     }
     z2 = (key->fdot / sd[1]) * (key->fdot / sd[1]);
     r = key->fdot * key->fdot / ra->var_fdot_h / (flowcal_real)dof; /* the zoom's effect */
-    phi = sd[1] * sd[1] / ra->var_fdot_h; /* the jackknife over the noise model */
     if (!(r < FLOWCAL_R(100)) || !(z2 > FLOWCAL_R(1)) || !(phi > FLOWCAL_R(1) || full)) {
         return FLOWCAL_R(0);
     }

@@ -310,8 +310,9 @@ def test_default_v_sigma_covers(runs):
     angle between the zooming and the constant-focal answers' v. Of the default's 23
     answers on both flows, v within 3 v_dir_sigma of the truth's direction (as a line):
     5 before (2 of 14 plain, 3 of 9 RS-corrected: 8-15 degrees off at 1-3 degrees of
-    sigma), 13 with it (7 and 6); bound 11. The rest are partly the mocap truth's own
-    error over the 10 ms window, partly the two wrong basins (48 and 32 degrees)."""
+    sigma), 13 with it (7 and 6; still 13 after decision 57 turned the two wrong
+    basins, 48 and 32 degrees off as lines, into constant-focal answers); bound 11. The
+    rest is partly the mocap truth's own error over the 10 ms window."""
     got = [o for _, _, o in default_answers(runs) if o.get("v_dir_sigma_deg") is not None]
     hit = sum(min(o["err"]["v_deg"], 180.0 - o["err"]["v_deg"]) <= 3 * o["v_dir_sigma_deg"]
               for o in got)
