@@ -67,6 +67,7 @@ set(FLOWCAL_SOURCES
   src/seed.c
   src/param.c
   src/uncertainty.c
+  src/focal_doubt.c
   src/refine.c
   src/starts.c
   src/model.c

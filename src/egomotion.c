@@ -17,6 +17,7 @@
 #include "egomotion.h"
 #include "distance.h"
 #include "essential.h"
+#include "focal_doubt.h"
 #include "foe.h"
 #include "irls.h"
 #include "normalize.h"
@@ -442,14 +443,21 @@ static flowcal_real inlier_sigma(const flowcal_ctx *cx)
  * jackknife of the fit (uncertainty.c says why; the IRLS weights of the Tukey fit
  * stand for the mask, whose samples they weigh near 1), s^2 H^-1 when fewer than
  * EGO_MIN_CELLS cells hold samples, FLOWCAL_REAL_MAX where a cell holds a direction alone
- * (the data without it do not fix theta).
+ * (the data without it do not fix theta). Returns the jackknife's dispersion: the
+ * mean over the coordinates of its variance over s^2 H^-1's (0 without it). The mean,
+ * not the largest: on test_egomotion's clean scenes with outliers one coordinate
+ * passes FLOWCAL_DOUBT_PHI in 31% of the solves (the jackknife of nine unequal cells is
+ * noisy, and the outliers' residue near the band's edge adds to it), the mean in 13%;
+ * on test_model_error's scenes with model error the mean passes it in 36 of 60, on
+ * their control in 2, on TUM's plain flow in 14 of 15.
  */
-FLOWCAL_NOINLINE static void motion_deviations(flowcal_ctx *cx, int cur, flowcal_ego_ws *ws)
+FLOWCAL_NOINLINE static flowcal_real motion_deviations(flowcal_ctx *cx, int cur,
+                                                       flowcal_ego_ws *ws)
 {
     const flowcal_ego_sums *sm = &ws->sums[cur];
     const flowcal_real *H = sm->H, *g = sm->g;
     flowcal_real *L = ws->L, *x = ws->x, *mean = ws->mean, *m2 = ws->m2, *Hb = ws->Hb;
-    flowcal_real cov[FLOWCAL_NQ];
+    flowcal_real cov[FLOWCAL_NQ], ratio[FLOWCAL_NQ] = {0, 0, 0, 0, 0}, s2;
     int a, b, j, held = 0, bad = 0;
     for (j = 0; j < FLOWCAL_NQ; j++) {
         mean[j] = 0;
@@ -488,18 +496,23 @@ FLOWCAL_NOINLINE static void motion_deviations(flowcal_ctx *cx, int cur, flowcal
         cov[a] = (held > 1) ? ((flowcal_real)held - FLOWCAL_R(1)) / (flowcal_real)held * m2[a]
                          : FLOWCAL_R(0);
     }
-    if (!bad && held < EGO_MIN_CELLS) {
-        /* s^2 H^-1: the diagonal of H^-1 column by column */
-        const flowcal_real s2 = (ws->used > (flowcal_real)FLOWCAL_NQ)
-                                    ? sm->wd2 / (ws->used - (flowcal_real)FLOWCAL_NQ)
-                                    : FLOWCAL_R(0);
-        bad = !chol5(H, 0, L);
-        for (a = 0; a < FLOWCAL_NQ && !bad; a++) {
+    /* s^2 H^-1, the diagonal of H^-1 column by column: the covariance with too few
+     * cells, the jackknife's yardstick with enough */
+    s2 = (ws->used > (flowcal_real)FLOWCAL_NQ) ? sm->wd2 / (ws->used - (flowcal_real)FLOWCAL_NQ)
+                                              : FLOWCAL_R(0);
+    if (!bad && (held < EGO_MIN_CELLS || s2 > 0)) {
+        const int own = (held < EGO_MIN_CELLS), fact = chol5(H, 0, L);
+        bad = own && !fact;
+        for (a = 0; a < FLOWCAL_NQ && fact; a++) {
             for (j = 0; j < FLOWCAL_NQ; j++) {
                 x[j] = (j == a) ? FLOWCAL_R(1) : FLOWCAL_R(0);
             }
             chol5_solve(L, x);
-            cov[a] = s2 * x[a];
+            if (own) {
+                cov[a] = s2 * x[a];
+            } else if (x[a] > 0) {
+                ratio[a] = cov[a] / (s2 * x[a]);
+            }
         }
     }
     for (a = 0; a < 3; a++) {
@@ -507,6 +520,10 @@ FLOWCAL_NOINLINE static void motion_deviations(flowcal_ctx *cx, int cur, flowcal
     }
     /* v's angle: the two tangent angles' variances add (an isotropic error's RMS) */
     cx->sd[5] = bad ? FLOWCAL_REAL_MAX : FLOWCAL_SQRT(cov[3] + cov[4]);
+    if (bad || held < EGO_MIN_CELLS || !(s2 > 0)) {
+        return FLOWCAL_R(0);
+    }
+    return (ratio[0] + ratio[1] + ratio[2] + ratio[3] + ratio[4]) / FLOWCAL_R(FLOWCAL_NQ);
 }
 
 /* The start without LMedS: the least-squares pair of every sample (J1 by inverse
@@ -691,5 +708,17 @@ void flowcal_egomotion(flowcal_ctx *cx, const flowcal_cw *fit, flowcal_real lm_s
     for (j = 0; j < 7; j++) {
         cx->sd[j] = 0;
     }
-    motion_deviations(cx, cur, ws);
+    /* Model error the image shares: where the jackknife shows model error, the doubt
+     * that the flow casts on the given f (focal_doubt.c; not with a gyro, whose prior
+     * is the caller's statement of omega's error). Last: it reuses the workspace. */
+#if FLOWCAL_WITH_SELF_CALIBRATION
+    {
+        const flowcal_real phi = motion_deviations(cx, cur, ws);
+        if (phi > FLOWCAL_DOUBT_PHI && !gyro) {
+            flowcal_focal_doubt(cx, phi);
+        }
+    }
+#else
+    (void)motion_deviations(cx, cur, ws);
+#endif
 }

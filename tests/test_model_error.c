@@ -200,6 +200,70 @@ static void test_coverage(void **state)
     check_coverage(&mef, &ctlf);
 }
 
+/* One known-focal solve (the true f): 1 when all three omega components and v's angle
+ * lie within k sd of the truth, 0 when not, -1 when not ok. */
+static int known_within(const scene *s, double k)
+{
+    flowcal_options opt;
+    flowcal_result res;
+    double ang, c;
+    int j, in = 1;
+    flowcal_options_init(&opt);
+    opt.model = FLOWCAL_MODEL_KNOWN_FOCAL;
+    opt.focal = (flowcal_real)s->f;
+    opt.cx = (flowcal_real)s->cx;
+    opt.cy = (flowcal_real)s->cy;
+    if (flowcal_solve(g_flow, N, &opt, g_work, sizeof g_work, &res, NULL, NULL, NULL) !=
+        FLOWCAL_OK) {
+        return -1;
+    }
+    for (j = 0; j < 3; j++) {
+        in = in && fabs((double)res.calib.omega[j] - s->omega[j]) <=
+                       k * (double)res.omega_sigma[j];
+    }
+    c = dir_err(res.calib.v_dir, s->v); /* the chord |v_dir - v/|v||, 2 sin(angle / 2) */
+    ang = 2 * asin(c / 2 > 1 ? 1 : c / 2);
+    return in && ang <= k * (double)res.v_dir_sigma;
+}
+
+/* The known-focal sd of omega and v on the model-error set: the shutter, the two views
+ * and the tracker's smooth error are common to large parts of the image, which the
+ * jackknife's cells do not see apart; the doubt from freeing f (focal_doubt.c) adds
+ * what the flow's pull on f says of them where the jackknife's dispersion shows model
+ * error (36 of the 60 scenes with it, 2 of the control). Measured over seeds 1..60
+ * (RelWithDebInfo, double and float alike): with model error 45 of 60 answers within
+ * 3 sd (42 with the jackknife alone), the control 54 of 60 either way. The bounds sit
+ * two binomial sd (3.4 answers) below: 38 and 50. The doubt's own effect is larger on
+ * TUM's hand-held shutter (realbench's `focal` rows: omega 2 -> 9 of 15 within 3 sd),
+ * which no synthetic set here reproduces. */
+static void test_known_focal_coverage(void **state)
+{
+    uint64_t seed;
+    int me = 0, ctl = 0, me_ok = 0, ctl_ok = 0;
+    (void)state;
+    for (seed = 1; seed <= SCENES; seed++) {
+        scene s;
+        scene_views m;
+        int r;
+        model_scene(seed, &s, &m);
+        scene_flow_views(&s, &m, N, g_flow, NULL);
+        r = known_within(&s, 3);
+        me += r > 0;
+        me_ok += r >= 0;
+        control_views(&s, &m);
+        scene_flow_views(&s, &m, N, g_flow, NULL);
+        r = known_within(&s, 3);
+        ctl += r > 0;
+        ctl_ok += r >= 0;
+    }
+    print_message("known focal: model error %d of %d ok within 3 sd, control %d of %d\n",
+                  me, me_ok, ctl, ctl_ok);
+#if FLOWCAL_WITH_UNCERTAINTY && FLOWCAL_WITH_SELF_CALIBRATION
+    assert_true(me >= 38);
+    assert_true(ctl >= 50);
+#endif
+}
+
 /* A camera at rest (issue 14: a drone before take-off): the flow is tracker noise, a
  * correlated 0.1 px field and 0.05 px white per view (realbench's rest flows), and a
  * vibration: scene_random()'s rotation scaled to 3%, so the median flow is 0.13-0.28
@@ -399,6 +463,7 @@ int main(void)
         cmocka_unit_test(test_vanishing),
         cmocka_unit_test(test_shutter_timing),
         cmocka_unit_test(test_coverage),
+        cmocka_unit_test(test_known_focal_coverage),
         cmocka_unit_test(test_at_rest),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

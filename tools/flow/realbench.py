@@ -110,7 +110,10 @@ STEPS = (1, 2, 3)
 EXTRACT_VERSION = 1       # bump when the extraction code in this file changes
 METHODS = ("default", "fixed-focal", "poselib")
 FLOWCAL_ARGS = {"default": {}, "free": {"model": "free"},
-                "fixed-focal": {"model": "fixed_focal"}}   # flowcal.solve
+                "fixed-focal": {"model": "fixed_focal"},
+                "focal": {"model": "known_focal"}}   # flowcal.solve; focal: the truth's f
+FOCAL = "focal"          # the known-focal method: scored on omega and v, not on f
+F_METHODS = [m for m in FLOWCAL_ARGS if m != FOCAL]   # the methods that estimate f
 GROUP_TITLES = {
     "tum": "TUM fr1/desk, plain flow (15 flows, steps 1-3)",
     "tum-rs": "TUM fr1/desk, rolling-shutter corrected 20 ms (15 flows)",
@@ -248,7 +251,8 @@ def tum_items(data, cache, readouts=(0.0, RS_READOUT), calib=DEFAULT_CALIB, step
     folders = {n: os.path.join(cache, "flows", n) for n in names.values()}
     got = {n: load_group(f, key) for n, f in folders.items()}
     if all(got.values()):
-        return {n: m["items"] for n, m in got.items()}, {n: m["meta"] for n, m in got.items()}
+        return (with_truth_sd({n: m["items"] for n, m in got.items()}, gt, seq.times),
+                {n: m["meta"] for n, m in got.items()})
     log("extracting the TUM flows (once; cached)")
     cal = E.load_camera(calib)
     traj = T.Trajectory(gt)
@@ -286,7 +290,19 @@ def tum_items(data, cache, readouts=(0.0, RS_READOUT), calib=DEFAULT_CALIB, step
         metas[name] = {"data": os.path.basename(os.path.normpath(data)), "rs_readout": r,
                        "truth": "f = fx; omega, v: window-matched (tum_truth.window_truth)"}
         save_group(folders[name], key, items[name], metas[name])
-    return items, metas
+    return with_truth_sd(items, gt, seq.times), metas
+
+
+def with_truth_sd(groups, gt, times):
+    """Each TUM item with the error of its window truth from the mocap's pose noise
+    (tum_truth.window_truth_sd): the known-focal answers are scored with it too."""
+    import tum_truth as T
+    noise = T.pose_noise(gt)
+    for items in groups.values():
+        for it in items:
+            it["omega_truth_sd"], it["v_truth_sd_deg"] = T.window_truth_sd(
+                noise, times, it["k"], it["s"], it["v_true"])
+    return groups
 
 
 # ---- Oxford Model House --------------------------------------------------------------
@@ -557,6 +573,18 @@ def score(item, est):
     if est.get("omega") is not None and item.get("omega_true") is not None:
         ot = np.asarray(item["omega_true"])
         e["omega_err"] = float(np.linalg.norm(np.asarray(est["omega"]) - ot) / np.linalg.norm(ot))
+        if est.get("omega_sigma") is not None:
+            # each component's error in its sd, the largest; also with the truth's own
+            # error in quadrature (the mocap's, where the item knows it)
+            d = np.abs(np.asarray(est["omega"]) - ot)
+            so = np.asarray(est["omega_sigma"], float)
+            st = float(item.get("omega_truth_sd", 0.0))
+            e["z_omega"] = float(np.max(d / so))
+            e["z_omega_t"] = float(np.max(d / np.sqrt(so ** 2 + st ** 2)))
+            if e.get("v_deg") is not None and est.get("v_dir_sigma_deg"):
+                sv, vt = float(est["v_dir_sigma_deg"]), float(item.get("v_truth_sd_deg", 0.0))
+                e["z_v"] = e["v_deg"] / sv
+                e["z_v_t"] = e["v_deg"] / float(np.hypot(sv, vt))
     for k in ("model", "n_inliers", "fdot", "fdot_sigma", "v_dir_sigma_deg", "sigma_px",
               "refine_iterations"):
         if k in est:
@@ -586,6 +614,30 @@ def summarize(rows, method):
             "statuses": statuses}
 
 
+def summarize_focal(rows):
+    """The known-focal method: answers, median omega error and v angle, and the share of
+    answers whose sd covers the truth within 3: omega (every component) and v apart, and
+    with the truth's own error added in quadrature (the same where the item has none)."""
+    sc = [r[FOCAL] for r in rows if FOCAL in r]
+    ans = [s for s in sc if s["ok"]]
+    med = lambda a: float(np.median(a)) if a else None  # noqa: E731
+    share = lambda k: (sum(s[k] <= 3 for s in ans if s.get(k) is not None) /  # noqa: E731
+                       max(1, sum(s.get(k) is not None for s in ans))) if ans else None
+    return {"total": len(sc), "answered": len(ans),
+            "median_omega_err": med([s["omega_err"] for s in ans if "omega_err" in s]),
+            "median_v_deg": med([s["v_deg"] for s in ans if s.get("v_deg") is not None]),
+            "omega_within_3sigma": share("z_omega"), "v_within_3sigma": share("z_v"),
+            "omega_within_3sigma_t": share("z_omega_t"), "v_within_3sigma_t": share("z_v_t")}
+
+
+def focal_line(g, s):
+    return (f"{g:20s} {FOCAL:11s} answered {s['answered']:2d}/{s['total']:<2d}  median |ω err| "
+            f"{pct(s['median_omega_err']):>7s}  v {num(s['median_v_deg'], '.1f'):>5s}°  within 3σ: "
+            f"ω {pct(s['omega_within_3sigma'], '.0f'):>4s} v {pct(s['v_within_3sigma'], '.0f'):>4s}"
+            f"  (with the truth's error: ω {pct(s['omega_within_3sigma_t'], '.0f')} "
+            f"v {pct(s['v_within_3sigma_t'], '.0f')})")
+
+
 def evaluate(groups, jobs=2):
     """groups: {name: items}. Returns {name: {"rows": [...], "summary": {...}}}."""
     tasks = []
@@ -595,8 +647,9 @@ def evaluate(groups, jobs=2):
                 tasks.append((g, i, m, opts))
     results = {}
     with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as ex:
-        futs = {ex.submit(run_flowcal, groups[g][i], opts): (g, i, m)
-                for g, i, m, opts in tasks}
+        futs = {ex.submit(run_flowcal, groups[g][i],
+                          {**opts, "focal": groups[g][i]["f_true"]} if m == FOCAL else opts):
+                (g, i, m) for g, i, m, opts in tasks}
         for fu in cf.as_completed(futs):
             results[futs[fu]] = fu.result()
     out = {}
@@ -615,7 +668,8 @@ def evaluate(groups, jobs=2):
                 if k in it:
                     row[k] = it[k]
             rows.append(row)
-        out[g] = {"rows": rows, "summary": {m: summarize(rows, m) for m in METHODS}}
+        out[g] = {"rows": rows, "summary": {m: summarize(rows, m) for m in METHODS},
+                  "focal_summary": summarize_focal(rows)}
     return out
 
 
@@ -645,14 +699,14 @@ def group_md(name, res, meta=None):
                      f"({r['check_flow_err_px_neg_v']:.0f})" for r in res["rows"]) + ".")
         L.append("")
     hdr = ["flow", "n", "flow px/frame"]
-    for m in FLOWCAL_ARGS:
+    for m in F_METHODS:
         hdr += [f"{m} status", "\\|f err\\|", "σ_f", "err/σ_f", "v °", "basin"]
     hdr += ["PoseLib \\|f err\\|", "PoseLib v °"]
     L.append("| " + " | ".join(hdr) + " |")
     L.append("|" + "---|" * len(hdr))
     for r in res["rows"]:
         c = [r["id"], str(r["n"]), num(r.get("median_flow_px_frame"), ".1f")]
-        for m in FLOWCAL_ARGS:
+        for m in F_METHODS:
             s = r[m]
             if s["ok"]:
                 c += ["ok" + (f" ({s['model']})" if s.get("model") else ""), pct(s["f_err"]),
@@ -678,6 +732,24 @@ def group_md(name, res, meta=None):
                  f"{num(s['median_v_deg'], '.1f')} | {num(s.get('median_ms'), '.0f')} | "
                  + ", ".join(f"{k} {v}" for k, v in sorted(s["statuses"].items())) + " |")
     L.append("")
+    if res["rows"] and FOCAL in res["rows"][0]:
+        L.append("Known focal length (`--focal` the truth's f): ω's largest component error "
+                 "and v's angle in their sd (z), and with the truth's own error added (z_t)")
+        L.append("")
+        L.append("| flow | status | \\|ω err\\| | z ω | z_t ω | v ° | z v | z_t v |")
+        L.append("|---|---|---|---|---|---|---|---|")
+        for r in res["rows"]:
+            s = r[FOCAL]
+            if s["ok"]:
+                L.append(f"| {r['id']} | ok | {pct(s.get('omega_err'))} | "
+                         f"{num(s.get('z_omega'), '.1f')} | {num(s.get('z_omega_t'), '.1f')} | "
+                         f"{num(s.get('v_deg'), '.1f')} | {num(s.get('z_v'), '.1f')} | "
+                         f"{num(s.get('z_v_t'), '.1f')} |")
+            else:
+                L.append(f"| {r['id']} | **{s['status']}** | — | — | — | — | — | — |")
+        L.append("")
+        L.append(focal_line("summary:", res["focal_summary"]))
+        L.append("")
     return "\n".join(L)
 
 
@@ -905,6 +977,8 @@ def main(argv=None):
     for g in res:
         for m in METHODS:
             print(summary_line(g, m, res[g]["summary"][m]))
+        if res[g]["focal_summary"]["total"]:
+            print(focal_line(g, res[g]["focal_summary"]))
     if combined:
         for m in METHODS:
             print(summary_line("real", m, combined[m]))

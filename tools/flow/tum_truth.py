@@ -147,3 +147,37 @@ def window_truth(traj, times, k, s, off=TIME_OFFSET):
     omega = a * rm + c * rp
     v = R0.T @ (a * pm + b * p0 + c * pp)
     return omega, v
+
+
+def pose_noise(gt_path):
+    """(rotation sd in rad per component, position sd in m) of the mocap's white pose noise,
+    from groundtruth.txt at 100 Hz: for white noise of sd s per pose, the 10 ms rotation
+    increments' first differences have variance 6 s^2 and their second differences 20 s^2
+    (tools/flow/research/truth_noise_probe.py checks that both agree: noise, not motion)."""
+    d = np.loadtxt(gt_path)
+    q, p = d[:, 4:8], d[:, 1:4]
+
+    def qmul(a, b):
+        x1, y1, z1, w1 = a.T
+        x2, y2, z2, w2 = b.T
+        return np.stack([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                         w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+                         w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2], 1)
+    rel = qmul(q[:-1] * np.array([-1, -1, -1, 1]), q[1:])
+    rel *= np.sign(rel[:, 3:4])
+    n = np.linalg.norm(rel[:, :3], axis=1)
+    r = rel[:, :3] / np.maximum(n, 1e-12)[:, None] * (2 * np.arctan2(n, rel[:, 3]))[:, None]
+    dd = r[2:] - 2 * r[1:-1] + r[:-2]
+    pd = p[2:] - 2 * p[1:-1] + p[:-2]
+    return (float(np.sqrt(np.mean(np.sum(dd ** 2, 1)) / 3 / 20)),
+            float(np.sqrt(np.mean(np.sum(pd ** 2, 1)) / 3 / 6)))
+
+
+def window_truth_sd(noise, times, k, s, v):
+    """The window truth's own error from the pose noise (pose_noise()): per omega
+    component sqrt(2) s_rot / span (the three-point derivative over t_{k-s}..t_{k+s}),
+    and v's angle sqrt(2) s_pos / span / |v| in degrees."""
+    span = times[k + s] - times[k - s]
+    return (float(np.sqrt(2) * noise[0] / span),
+            float(np.degrees(np.sqrt(2) * noise[1] / span / np.linalg.norm(v))))

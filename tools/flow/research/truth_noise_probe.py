@@ -37,28 +37,6 @@ REPO = os.path.normpath(os.path.join(HERE, "..", "..", ".."))
 sys.path.insert(0, os.path.join(REPO, "tools", "flow"))
 
 
-def pose_noise(gt):
-    """(rotation sd in rad per component, position sd in m) of white pose noise."""
-    d = np.loadtxt(gt)
-    q, p = d[:, 4:8], d[:, 1:4]
-
-    def qmul(a, b):
-        x1, y1, z1, w1 = a.T
-        x2, y2, z2, w2 = b.T
-        return np.stack([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                         w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-                         w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2], 1)
-    rel = qmul(q[:-1] * np.array([-1, -1, -1, 1]), q[1:])
-    rel *= np.sign(rel[:, 3:4])
-    n = np.linalg.norm(rel[:, :3], axis=1)
-    r = rel[:, :3] / np.maximum(n, 1e-12)[:, None] * (2 * np.arctan2(n, rel[:, 3]))[:, None]
-    dd = r[2:] - 2 * r[1:-1] + r[:-2]
-    pd = p[2:] - 2 * p[1:-1] + p[:-2]
-    return (math.sqrt(np.mean(np.sum(dd ** 2, 1)) / 3 / 20),
-            math.sqrt(np.mean(np.sum(pd ** 2, 1)) / 3 / 6))
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--tum", default=os.environ.get(
@@ -67,6 +45,7 @@ def main():
     args = ap.parse_args()
     import flowcal as fc
     import gyro_study as G
+    from tum_truth import pose_noise
     from flowcal.video import open_index
     s_rot, s_pos = pose_noise(os.path.join(args.tum, "groundtruth.txt"))
     times = open_index(os.path.join(args.tum, "rgb.txt"), quiet=True).times
