@@ -19,6 +19,7 @@
 #include "essential.h"
 #include "foe.h"
 #include "irls.h"
+#include "normal_matrix.h"
 #include "normalize.h"
 #include "pair.h"
 #include "stats.h"
@@ -90,6 +91,13 @@ typedef char flowcal_nq_is_5[(FLOWCAL_NQ == 5) ? 1 : -1];
 static void accumulate(flowcal_real *H, flowcal_real *g, const flowcal_real J[FLOWCAL_NQ],
                        flowcal_real w, flowcal_real d)
 {
+#if defined(__OPTIMIZE_SIZE__)
+    int a;
+    for (a = 0; a < FLOWCAL_NQ; a++) {
+        g[a] += (w * J[a]) * d;
+    }
+    flowcal_add_outer(H, J, FLOWCAL_NQ, w);
+#else
     const flowcal_real j0 = J[0], j1 = J[1], j2 = J[2], j3 = J[3], j4 = J[4];
     flowcal_real wa;
     wa = w * j0;
@@ -107,6 +115,7 @@ static void accumulate(flowcal_real *H, flowcal_real *g, const flowcal_real J[FL
     wa = w * j4;
     g[4] += wa * d;
     H[24] += wa * j4;
+#endif
 }
 
 /* One sample's Gauss-Newton sums, weight w, into its cell of the 3 x 3 grid over

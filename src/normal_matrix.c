@@ -67,12 +67,28 @@ flowcal_real flowcal_weight(const flowcal_cw *cw, flowcal_weighting wt,
     return w;
 }
 
+#if defined(__OPTIMIZE_SIZE__)
+void flowcal_add_outer(flowcal_real *H, const flowcal_real *J, int n, flowcal_real w)
+{
+    int a, b;
+    for (a = 0; a < n; a++) {
+        const flowcal_real wa = w * J[a];
+        for (b = a; b < n; b++) {
+            H[n * a + b] += wa * J[b];
+        }
+    }
+}
+#endif
+
 /* M's upper triangle += w u u^T, written out: as a loop over k >= j the compiler kept a
  * load, a store and the loop's count around each of the 45 products (x86 gcc -O2: 388
  * of a sample's ~520 instructions); u in locals, so that the stores into M cannot alias
  * it. */
 static void accumulate_row(flowcal_real M[81], const flowcal_real u[9], flowcal_real w)
 {
+#if defined(__OPTIMIZE_SIZE__)
+    flowcal_add_outer(M, u, 9, w);
+#else
     const flowcal_real u0 = u[0], u1 = u[1], u2 = u[2], u3 = u[3], u4 = u[4],
                        u5 = u[5], u6 = u[6], u7 = u[7], u8 = u[8];
     flowcal_real wu;
@@ -103,6 +119,7 @@ static void accumulate_row(flowcal_real M[81], const flowcal_real u[9], flowcal_
     M[70] += wu * u7; M[71] += wu * u8;
     wu = w * u8;
     M[80] += wu * u8;
+#endif
 }
 
 size_t flowcal_normal_matrix_ws(const flowcal_ctx *cx, const uint8_t *use,

@@ -230,6 +230,9 @@ typedef char flowcal_np_is_7[(FLOWCAL_NP == 7) ? 1 : -1];
 static void accumulate_jacobian(flowcal_real H[FLOWCAL_NP * FLOWCAL_NP],
                                 const flowcal_real J[FLOWCAL_NP], flowcal_real w)
 {
+#if defined(__OPTIMIZE_SIZE__)
+    flowcal_add_outer(H, J, FLOWCAL_NP, w);
+#else
     const flowcal_real j0 = J[0], j1 = J[1], j2 = J[2], j3 = J[3], j4 = J[4], j5 = J[5],
                        j6 = J[6];
     flowcal_real wa;
@@ -252,6 +255,7 @@ static void accumulate_jacobian(flowcal_real H[FLOWCAL_NP * FLOWCAL_NP],
     H[40] += wa * j5; H[41] += wa * j6;
     wa = w * j6;
     H[48] += wa * j6;
+#endif
 }
 
 /* g += w d J and, when Hd is not NULL, Hd += w J^2 (the diagonal of the IRLS weight's
