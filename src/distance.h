@@ -48,10 +48,10 @@ static inline flowcal_real flowcal_residual_of(const flowcal_parts *p,
 
 /* Residual r = m^T W mdot + m^T C m and the squared gradient norm g2 that divides r^2
  * in the chosen distance (g2 = 1 for FLOWCAL_W_NONE). */
-static inline void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt,
-                                    flowcal_real kappa2, const flowcal_real m[2],
-                                    const flowcal_real md[2], flowcal_real *r,
-                                    flowcal_real *g2)
+static inline void flowcal_residual_inline(const flowcal_cw *cw, flowcal_weighting wt,
+                                           flowcal_real kappa2, const flowcal_real m[2],
+                                           const flowcal_real md[2], flowcal_real *r,
+                                           flowcal_real *g2)
 {
     flowcal_parts p;
     flowcal_real g0, g1;
@@ -78,17 +78,34 @@ static inline void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt,
 }
 
 /* Squared distance r^2 / g2, or FLOWCAL_REAL_MAX when g2 vanishes. */
-static inline flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
-                                             flowcal_real kappa2, const flowcal_real m[2],
-                                             const flowcal_real md[2])
+static inline flowcal_real flowcal_distance2_inline(const flowcal_cw *cw,
+                                                    flowcal_weighting wt,
+                                                    flowcal_real kappa2,
+                                                    const flowcal_real m[2],
+                                                    const flowcal_real md[2])
 {
     flowcal_real r, g2;
-    flowcal_residual(cw, wt, kappa2, m, md, &r, &g2);
+    flowcal_residual_inline(cw, wt, kappa2, m, md, &r, &g2);
     if (!(g2 > 0)) {
         return FLOWCAL_REAL_MAX;
     }
     return r * r / g2;
 }
+
+/* Optimising for size, one copy of each in normal_matrix.c, as flowcal_residual_parts():
+ * inlined, every pass over the data carried its own (200-500 bytes each on the
+ * Cortex-M4F at -Os, in eight files). */
+#if defined(__OPTIMIZE_SIZE__)
+void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
+                      const flowcal_real m[2], const flowcal_real md[2], flowcal_real *r,
+                      flowcal_real *g2);
+flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
+                               flowcal_real kappa2, const flowcal_real m[2],
+                               const flowcal_real md[2]);
+#else
+#define flowcal_residual flowcal_residual_inline
+#define flowcal_distance2 flowcal_distance2_inline
+#endif
 
 /*
  * The derivative of one sample's Sampson distance d = r / |grad r| over the pair's nine

@@ -14,6 +14,20 @@ void flowcal_residual_parts(const flowcal_cw *cw, const flowcal_real m[2],
 {
     flowcal_residual_parts_inline(cw, m, md, p);
 }
+
+void flowcal_residual(const flowcal_cw *cw, flowcal_weighting wt, flowcal_real kappa2,
+                      const flowcal_real m[2], const flowcal_real md[2], flowcal_real *r,
+                      flowcal_real *g2)
+{
+    flowcal_residual_inline(cw, wt, kappa2, m, md, r, g2);
+}
+
+flowcal_real flowcal_distance2(const flowcal_cw *cw, flowcal_weighting wt,
+                               flowcal_real kappa2, const flowcal_real m[2],
+                               const flowcal_real md[2])
+{
+    return flowcal_distance2_inline(cw, wt, kappa2, m, md);
+}
 #endif
 
 void flowcal_design_row(const flowcal_real m[2], const flowcal_real md[2],
