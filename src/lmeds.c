@@ -379,6 +379,9 @@ static void local_opt(const flowcal_ctx *cx, lmeds_search *sr, int rounds, flowc
     }
 }
 
+typedef char flowcal_walk_product_fits
+    [(FLOWCAL_FOE_SUB <= FLOWCAL_LMEDS_SUB && FLOWCAL_LMEDS_SUB * 7920u < 0xFFFFFFFFu) ? 1 : -1];
+
 /* One minimal sample of the walk's first count samples and its 0 to 3 candidates
  * (ws->cand), the indices in ws->idx (on the stack they made this the deepest frame of
  * the chain). Not inlined: the solve's registers would otherwise sit in
@@ -391,9 +394,11 @@ FLOWCAL_NOINLINE static int draw(const flowcal_ctx *cx, lmeds_search *sr, int su
     int c;
     sample_p(&sr->state, sr->count, sr->p, idx);
     for (c = 0; c < sr->p; c++) {
-        /* sample idx of the walk: (idx step) mod n */
-        idx[c] = sub ? (uint32_t)(((uint64_t)idx[c] * (uint64_t)sr->step) % (uint64_t)cx->n)
-                     : idx[c];
+        /* sample idx of the walk: (idx step) mod n, in 32 bits (no 64-bit division from
+         * the runtime library): idx < LMEDS_SUB and the step is a prime below 7920 mod
+         * n (flowcal_scatter_stride()), so the product is below 2^21; n < 2^32 (the
+         * checks) */
+        idx[c] = sub ? idx[c] * (uint32_t)sr->step % (uint32_t)cx->n : idx[c];
     }
     if (sr->p == 2) {
         return flowcal_foe_two(cx, idx[0], idx[1], ws->cand, &ws->foe);
