@@ -7,30 +7,24 @@
 #include "options.h"
 #include "calibrate.h"
 
+/* The names in the order of the codes, 0 down to FLOWCAL_ERR_UNSUPPORTED, then the one
+ * of any other value: one string, not a table of twenty pointers to them. */
+static const char status_names[] =
+    "ok\0bad_arg\0workspace_too_small\0too_few_points\0nonfinite\0degenerate_data\0"
+    "no_translation\0no_forward_motion\0no_lateral_motion\0degenerate_rotation\0"
+    "no_real_focal\0no_convergence\0too_few_inliers\0no_depth\0no_consensus\0"
+    "inconsistent\0focal_undetermined\0not_ready\0unsupported\0unknown";
+typedef char flowcal_status_names_end[(FLOWCAL_ERR_UNSUPPORTED == -18) ? 1 : -1];
+
 const char *flowcal_status_str(flowcal_status status)
 {
-    switch (status) {
-    case FLOWCAL_OK: return "ok";
-    case FLOWCAL_ERR_BAD_ARG: return "bad_arg";
-    case FLOWCAL_ERR_WORKSPACE: return "workspace_too_small";
-    case FLOWCAL_ERR_TOO_FEW_POINTS: return "too_few_points";
-    case FLOWCAL_ERR_NONFINITE: return "nonfinite";
-    case FLOWCAL_ERR_DEGENERATE_DATA: return "degenerate_data";
-    case FLOWCAL_ERR_NO_TRANSLATION: return "no_translation";
-    case FLOWCAL_ERR_NO_FORWARD_MOTION: return "no_forward_motion";
-    case FLOWCAL_ERR_NO_LATERAL_MOTION: return "no_lateral_motion";
-    case FLOWCAL_ERR_DEGENERATE_ROTATION: return "degenerate_rotation";
-    case FLOWCAL_ERR_NO_REAL_FOCAL: return "no_real_focal";
-    case FLOWCAL_ERR_NO_CONVERGENCE: return "no_convergence";
-    case FLOWCAL_ERR_TOO_FEW_INLIERS: return "too_few_inliers";
-    case FLOWCAL_ERR_NO_DEPTH: return "no_depth";
-    case FLOWCAL_ERR_NO_CONSENSUS: return "no_consensus";
-    case FLOWCAL_ERR_INCONSISTENT: return "inconsistent";
-    case FLOWCAL_ERR_FOCAL_UNDETERMINED: return "focal_undetermined";
-    case FLOWCAL_ERR_NOT_READY: return "not_ready";
-    case FLOWCAL_ERR_UNSUPPORTED: return "unsupported";
-    default: return "unknown";
+    const char *p = status_names;
+    int k = ((int)status > 0 || (int)status < -18) ? 19 : -(int)status; /* 19: "unknown" */
+    for (; k > 0; k--) {
+        while (*p++ != '\0') {
+        }
     }
+    return p;
 }
 
 void flowcal_options_init(flowcal_options *opt)
