@@ -393,12 +393,12 @@ FLOWCAL_NOINLINE static int draw(const flowcal_ctx *cx, lmeds_search *sr, int su
     flowcal_real *rows = ws->rows;
     int c;
     sample_p(&sr->state, sr->count, sr->p, idx);
-    for (c = 0; c < sr->p; c++) {
+    for (c = 0; c < sr->p && sub; c++) {
         /* sample idx of the walk: (idx step) mod n, in 32 bits (no 64-bit division from
          * the runtime library): idx < LMEDS_SUB and the step is a prime below 7920 mod
          * n (flowcal_scatter_stride()), so the product is below 2^21; n < 2^32 (the
          * checks) */
-        idx[c] = sub ? idx[c] * (uint32_t)sr->step % (uint32_t)cx->n : idx[c];
+        idx[c] = idx[c] * (uint32_t)sr->step % (uint32_t)cx->n;
     }
     if (sr->p == 2) {
         return flowcal_foe_two(cx, idx[0], idx[1], ws->cand, &ws->foe);
