@@ -323,7 +323,7 @@ static void motion_step(const flowcal_key *k, const flowcal_real x[FLOWCAL_NQ],
 /*
  * Levenberg-Marquardt from *key on the cost of evaluate() over all samples (c2), at
  * most max_iterations steps; the answer into *key, its steps into cx->refine_it, its
- * equations cell by cell and their totals into ws->sums[*cur], and
+ * equations cell by cell and their totals into ws->u.sums[*cur], and
  * *fresh 1 when cx->scratch holds its squared distances (the last pass was at it).
  * Stops when a step lowers the cost by less than 1e-2 cost / used (the estimate moved
  * by under a tenth of its standard deviation; refine.c's thirtieth changed no answer
@@ -342,13 +342,13 @@ FLOWCAL_NOINLINE static flowcal_status motion_refine(flowcal_ctx *cx, flowcal_re
     size_t used, u1 = 0;
     uint32_t it;
     *cur = 0;
-    cost = evaluate(cx, key, c2, &ws->sums[0], &used, ws);
+    cost = evaluate(cx, key, c2, &ws->u.sums[0], &used, ws);
     *fresh = 1; /* cx->scratch holds the distances at *key */
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
     for (it = 0; it < max_it; it++) {
-        const flowcal_ego_sums *at = &ws->sums[*cur];
+        const flowcal_ego_sums *at = &ws->u.sums[*cur];
         flowcal_key *trial = &ws->trial;
         flowcal_real drop;
         int tries, accepted = 0, a;
@@ -365,7 +365,7 @@ FLOWCAL_NOINLINE static flowcal_status motion_refine(flowcal_ctx *cx, flowcal_re
                     break;
                 }
                 motion_step(key, x, ws, trial);
-                c1 = evaluate(cx, trial, c2, &ws->sums[1 - *cur], &u1, ws);
+                c1 = evaluate(cx, trial, c2, &ws->u.sums[1 - *cur], &u1, ws);
                 accepted = (c1 <= cost) && (u1 >= FLOWCAL_MIN_POINTS);
                 *fresh = accepted;
                 if (!accepted) {
@@ -448,7 +448,7 @@ static flowcal_real inlier_sigma(const flowcal_ctx *cx)
 
 /*
  * The standard deviations of omega and of v's angle into cx->sd[2..5], from the
- * refinement's equations at its answer cell by cell (ws->sums[cur]): the block
+ * refinement's equations at its answer cell by cell (ws->u.sums[cur]): the block
  * jackknife of the fit (uncertainty.c says why; the IRLS weights of the Tukey fit
  * stand for the mask, whose samples they weigh near 1), s^2 H^-1 when fewer than
  * EGO_MIN_CELLS cells hold samples, FLOWCAL_REAL_MAX where a cell holds a direction alone
@@ -463,7 +463,7 @@ static flowcal_real inlier_sigma(const flowcal_ctx *cx)
 FLOWCAL_NOINLINE static flowcal_real motion_deviations(flowcal_ctx *cx, int cur,
                                                        flowcal_ego_ws *ws)
 {
-    const flowcal_ego_sums *sm = &ws->sums[cur];
+    const flowcal_ego_sums *sm = &ws->u.sums[cur];
     const flowcal_real *H = sm->H, *g = sm->g;
     flowcal_real *L = ws->L, *x = ws->x, *mean = ws->mean, *m2 = ws->m2, *Hb = ws->Hb;
     flowcal_real cov[FLOWCAL_NQ], ratio[FLOWCAL_NQ] = {0, 0, 0, 0, 0}, s2;
@@ -579,11 +579,11 @@ FLOWCAL_NOINLINE static flowcal_status gyro_step(flowcal_ctx *cx, flowcal_real c
                                                  flowcal_key *key, int *fresh, int *cur,
                                                  flowcal_ego_ws *ws)
 {
-    const flowcal_ego_sums *at = &ws->sums[0];
+    const flowcal_ego_sums *at = &ws->u.sums[0];
     flowcal_real cost, *x = ws->x;
     size_t used;
     *cur = 0;
-    cost = evaluate(cx, key, c2, &ws->sums[0], &used, ws);
+    cost = evaluate(cx, key, c2, &ws->u.sums[0], &used, ws);
     *fresh = 1;
     if (used < FLOWCAL_MIN_POINTS) {
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
@@ -724,7 +724,7 @@ void flowcal_egomotion(flowcal_ctx *cx, const flowcal_cw *fit, flowcal_real lm_s
     {
         const flowcal_real phi = motion_deviations(cx, cur, ws);
         if (phi > FLOWCAL_DOUBT_PHI && !gyro) {
-            flowcal_focal_doubt(cx, phi);
+            flowcal_focal_doubt(cx, phi, &ws->u.doubt, &ws->next, &ws->ecw);
         }
     }
 #else

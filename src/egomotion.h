@@ -10,6 +10,7 @@
 
 #include "flowcal_internal.h"
 #include "essential.h"
+#include "focal_doubt.h"
 
 /* The refinement's coordinates: omega (3) and two tangent angles of v. */
 #define FLOWCAL_NQ 5
@@ -25,14 +26,20 @@ typedef struct flowcal_ego_sums {
 
 /* Its arrays (in the workspace, not on the stack): the motion's; the sums at the key
  * and at the trial point (either may be the key's), H less a cell's sums, a Cholesky
- * factor, a step; the pair and its derivative along the coordinates (5 pairs as nine
+ * factor, a step (the sums' place then holds the doubt's arrays, focal_doubt.h); the
+ * pair and its derivative along the coordinates (5 pairs as nine
  * numbers each), v's tangents; the pairs of a pass, of omega = 0, of the fit in the
  * calibration frame and of the start without LMedS; two keys; the shift to the
  * calibration frame; the samples' box; the answer's weight (as a real: no padding);
  * Welford's sums; the gyro's prior weight (0: none) and omega. */
 struct flowcal_ego_ws {
     flowcal_motion_ws motion;
-    flowcal_ego_sums sums[2];
+    union { /* the refinement's, then (its equations read) the doubt's */
+        flowcal_ego_sums sums[2];
+#if FLOWCAL_WITH_SELF_CALIBRATION
+        flowcal_doubt_ws doubt;
+#endif
+    } u;
     flowcal_real Hb[FLOWCAL_NQ * FLOWCAL_NQ];
     flowcal_real L[FLOWCAL_NQ * FLOWCAL_NQ], x[FLOWCAL_NQ];
     flowcal_real D[9 * FLOWCAL_NQ], t1[3], t2[3];

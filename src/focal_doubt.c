@@ -6,77 +6,259 @@
  * cannot see one that the whole image shares, and an uncorrected rolling shutter, a
  * tracker's bias or a finite difference over a large motion are of that kind. On TUM
  * fr1/desk's plain flow with the true f, 2 of 15 answers held the truth's omega and 2 its
- * v within 3 sd. A known f is a check the data can be put to, though: the model with f
- * free, fitted to the same flow, moves f, omega and v together where such an error acts
- * on them. So, as AUTO doubts a constant focal length by the shift a zoom would make
- * (model.c), the known-focal answer is doubted by the shift that freeing f would make,
- * weighted by the evidence for it, 1 - 1/z^2 with z the shift of f in its jackknife sd.
+ * v within 3 sd. What the model holds fixed is a check the flow can be put to, though:
+ * fitted with f and fdot free, and with the rows of a rolling shutter reading a rotation
+ * that changes, it moves omega and v where such an error acts on them. So, as AUTO
+ * doubts a constant focal length by the shift a zoom would make (model.c), the
+ * known-focal answer is doubted by the shift that freeing these makes, weighted as AUTO
+ * weights it, 1 - 1/phi with phi the jackknife's dispersion (the evidence of model
+ * error; egomotion.c asks only beyond FLOWCAL_DOUBT_PHI).
  *
- * What. One Gauss-Newton step from the answer of the model with f and fdot free: the
- * least-squares normal equations on the mask (uncertainty.c's block sums, which also give
- * the jackknife sd of f), x = -H^-1 g. One step and not a refinement: the quadratic model
- * at the answer is what the jackknife reads too, and a refinement can leave for another
- * basin (TUM's free fits end with v 140-170 degrees off on 5 of 15 flows).
+ * The shutter's coordinates. A rolling shutter reads row y at t + g y; with the angular
+ * velocity changing at a rate alpha, a sample's velocity is that of the rotation
+ * omega + g y alpha: the rotation's field at the sample, times its row, for the three
+ * axes (beta = g alpha). With the rotation constant over the readout nothing is left
+ * (rolling_shutter.c), and the line delay's own factor on the velocities is second
+ * order at zero. Freeing beta moves (omega, v) toward what the correction from tracks
+ * gives (section 8 of docs/method.md): on TUM's plain flow, the shift from the tracks'
+ * correction, taken as doubt, covers omega on 14 and v on 15 of the 15.
  *
- * Cost: the box pass and one pass of 7-coordinate sums over the mask, nine 7 x 7
- * Cholesky solves; egomotion.c calls it only where the jackknife's dispersion shows
- * model error (FLOWCAL_DOUBT_PHI), so flow that meets the noise model does not pay it.
+ * What. Gauss-Newton steps from the answer on the least-squares normal equations of the
+ * Sampson distances on the mask over the ten coordinates (the derivative of the pair
+ * along the free model's, param.c; the derivative of the residual along the velocity
+ * for beta), Jacobi-scaled: one with f and fdot free, one with beta free, one with
+ * both, each quantity's largest shift taken (flowcal_focal_doubt()). Steps and not
+ * refinements: the quadratic model at the answer is what the jackknife reads too, and a
+ * refinement of the free model leaves for another basin (TUM: v 140-170 degrees off on
+ * 5 of 15 flows).
+ *
+ * Cost: one pass over the mask (a residual, its derivative over the pair, ten
+ * coordinates' sums), three 10 x 10 Cholesky factors; egomotion.c calls it only where the
+ * jackknife's dispersion shows model error, so flow that meets the noise model does not
+ * pay it.
  */
 #include "focal_doubt.h"
-#include "refine.h"
+#include "distance.h"
+#include "normalize.h"
+#include "pair.h"
 #include "param.h"
 
 #if FLOWCAL_WITH_SELF_CALIBRATION /* the whole file (flowcal_config.h) */
 
-void flowcal_focal_doubt(flowcal_ctx *cx, flowcal_real phi)
+#define NPD FLOWCAL_DOUBT_NP
+
+/* The rotation's field at m (calibration frame, focal f) about each axis, times the row
+ * m[1]: (B[2j], B[2j+1]) for axis j. Any basis of that space gives the same step. */
+static void shutter_field(const flowcal_real m[2], flowcal_real f, flowcal_real B[6])
 {
-    flowcal_problem *p = &cx->ra;
-    flowcal_refine_ws *rw = cx->refine_ws;
-    flowcal_normal_ws *eq = &rw->fin.eq;
-    const flowcal_key *k = &cx->key;
-    flowcal_key *k2 = &rw->next;
-    flowcal_real *x = eq->x, w, d, c2 = 0;
-    size_t used = 0;
-    int j;
-    p->flow = cx->flow;
-    p->n = cx->n;
-    p->count = cx->n;
-    p->step = 1;
-    p->Tc = &cx->Tc;
-    p->kappa = FLOWCAL_SQRT(cx->ks2);
-    p->use = cx->mask;
-    p->c2 = 0;
-    p->newton = 0;
-    p->model = FLOWCAL_MODEL_FREE;
-    p->D = eq->D;
-    p->cw = &rw->cw;
-    flowcal_param_derivative(k, FLOWCAL_MODEL_FREE, p->D, &eq->dir);
-    (void)flowcal_evaluate(p, k, eq->H, eq->Hd, eq->g, &used);
-    if (used < FLOWCAL_MIN_POINTS || !flowcal_chol7(eq->H, eq->Hd, FLOWCAL_MODEL_FREE, 0, eq->L)) {
-        return;
-    }
-    for (j = 0; j < FLOWCAL_NP; j++) {
-        x[j] = -eq->g[j];
-    }
-    flowcal_chol7_solve(eq->L, x);
-    if (!flowcal_param_step(k, x, FLOWCAL_MODEL_FREE, k2, &eq->dir)) {
-        return; /* the step leaves f's range: the flow does not fix f */
-    }
-    w = FLOWCAL_R(1) - FLOWCAL_R(1) / phi;
-    for (j = 0; j < 3; j++) {
-        d = k2->omega[j] - k->omega[j];
-        if (cx->sd[2 + j] < FLOWCAL_REAL_MAX) {
-            cx->sd[2 + j] = FLOWCAL_SQRT(cx->sd[2 + j] * cx->sd[2 + j] + w * d * d);
+    const flowcal_real x = m[0], y = m[1], xy = x * y / f;
+    B[0] = y * xy;
+    B[1] = y * (f + y * y / f);
+    B[2] = -y * (f + x * x / f);
+    B[3] = -y * xy;
+    B[4] = y * y;
+    B[5] = -y * x;
+}
+
+/* The Cholesky factor of the n x n A (full, symmetric) in its lower triangle, in place;
+ * 0 when A is not positive definite to working precision. */
+static int cholesky(flowcal_real *A, int n)
+{
+    int i, j, k;
+    for (j = 0; j < n; j++) {
+        flowcal_real s = A[j * n + j];
+        for (k = 0; k < j; k++) {
+            s -= A[j * n + k] * A[j * n + k];
+        }
+        if (!(s > FLOWCAL_EPS * FLOWCAL_R(64))) {
+            return 0; /* the scaled diagonal is 1: a relative pivot */
+        }
+        A[j * n + j] = FLOWCAL_SQRT(s);
+        for (i = j + 1; i < n; i++) {
+            flowcal_real t = A[i * n + j];
+            for (k = 0; k < j; k++) {
+                t -= A[i * n + k] * A[j * n + k];
+            }
+            A[i * n + j] = t / A[j * n + j];
         }
     }
-    /* v's angle as the chord between the unit directions: the angle to first order,
-     * the order the jackknife's tangent angles are taken to */
-    for (j = 0; j < 3; j++) {
-        d = k2->v[j] - k->v[j];
-        c2 += d * d;
+    return 1;
+}
+
+/* Solves L L^T x = b in place (L from cholesky()). */
+static void cholesky_solve(const flowcal_real *L, int n, flowcal_real *x)
+{
+    int i, k;
+    for (i = 0; i < n; i++) {
+        for (k = 0; k < i; k++) {
+            x[i] -= L[i * n + k] * x[k];
+        }
+        x[i] /= L[i * n + i];
+    }
+    for (i = n - 1; i >= 0; i--) {
+        for (k = i + 1; k < n; k++) {
+            x[i] -= L[k * n + i] * x[k];
+        }
+        x[i] /= L[i * n + i];
+    }
+}
+
+/* The normal equations of the Sampson distances over the mask into ws->H (upper
+ * triangle), ws->g; the samples used. */
+FLOWCAL_NOINLINE static size_t doubt_sums(const flowcal_ctx *cx, const flowcal_cw *cw,
+                                          flowcal_doubt_ws *ws)
+{
+    const flowcal_real kap = FLOWCAL_SQRT(cx->ks2), f = cx->key.f;
+    flowcal_real *H = ws->H, *g = ws->g, *Jp = ws->Jp, *J = ws->J, *B = ws->B;
+    size_t i, used = 0;
+    int a, b, q;
+    for (a = 0; a < NPD * NPD; a++) {
+        H[a] = 0;
+    }
+    for (a = 0; a < NPD; a++) {
+        g[a] = 0;
+    }
+    for (i = 0; i < cx->n; i++) {
+        flowcal_real m[2], md[2], gr[4], r, gg, sq, d;
+        flowcal_parts p;
+        if (!cx->mask[i]) {
+            continue;
+        }
+        flowcal_normalize_point(&cx->Tc, &cx->flow[i], m, md);
+        flowcal_residual_parts(cw, m, md, &p);
+        r = flowcal_residual_of(&p, m);
+        gr[0] = FLOWCAL_R(2) * p.cm[0] + p.wd[0];
+        gr[1] = FLOWCAL_R(2) * p.cm[1] + p.wd[1];
+        gr[2] = -kap * p.wm[0];
+        gr[3] = -kap * p.wm[1];
+        gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
+        if (!(gg > 0)) {
+            continue;
+        }
+        sq = FLOWCAL_SQRT(gg);
+        d = r / sq;
+        flowcal_distance_dpair(m, md, gr, sq, d, kap, Jp);
+        for (a = 0; a < FLOWCAL_NP; a++) {
+            flowcal_real s = 0;
+            for (q = 0; q < 9; q++) {
+                s += Jp[q] * ws->D[q * FLOWCAL_NP + a];
+            }
+            J[a] = s;
+        }
+        /* beta moves the velocity by B: r moves by -W m . B (r's velocity term is
+         * m . (w x mdot) = -mdot . (w x m)) */
+        shutter_field(m, f, B);
+        for (a = 0; a < 3; a++) {
+            J[FLOWCAL_NP + a] = -(p.wm[0] * B[2 * a] + p.wm[1] * B[2 * a + 1]) / sq;
+        }
+        for (a = 0; a < NPD; a++) {
+            for (b = a; b < NPD; b++) {
+                H[a * NPD + b] += J[a] * J[b];
+            }
+            g[a] += J[a] * d;
+        }
+        used++;
+    }
+    return used;
+}
+
+/* The step with the coordinates from `lo` to `hi` - 1 held (ws->H: the scaled equations
+ * in its upper triangle, ws->g their scaled gradient, ws->sc the scaling), in ws->x; 0 when the
+ * free block is not positive definite. The factor goes into H's lower triangle and
+ * diagonal, so the upper triangle serves every call. */
+static int doubt_step(flowcal_doubt_ws *ws, int lo, int hi)
+{
+    flowcal_real *H = ws->H, *x = ws->x, *sc = ws->sc;
+    int a, b;
+    for (a = 0; a < NPD; a++) {
+        const int held = (a >= lo && a < hi);
+        for (b = 0; b < a; b++) {
+            H[a * NPD + b] = (held || (b >= lo && b < hi)) ? FLOWCAL_R(0) : H[b * NPD + a];
+        }
+        H[a * NPD + a] = 1; /* Jacobi-scaled */
+        x[a] = held ? FLOWCAL_R(0) : -ws->g[a];
+    }
+    if (!cholesky(H, NPD)) {
+        return 0;
+    }
+    cholesky_solve(H, NPD, x);
+    for (a = 0; a < NPD; a++) {
+        x[a] *= sc[a];
+    }
+    return 1;
+}
+
+/* The squared shifts of omega (per component) and of v (the chord between the unit
+ * directions: the angle to first order, the order the jackknife's tangent angles are
+ * taken to) that the step ws->x makes, each into ws->s2 where it is larger; 0 when the
+ * step leaves f's range (the flow does not fix f). */
+static int largest_shift(const flowcal_key *k, flowcal_key *key2, flowcal_doubt_ws *ws)
+{
+    flowcal_real *s2 = ws->s2, v2 = 0;
+    int a;
+    if (!flowcal_param_step(k, ws->x, FLOWCAL_MODEL_FREE, key2, &ws->dir)) {
+        return 0;
+    }
+    for (a = 0; a < 3; a++) {
+        const flowcal_real dw = key2->omega[a] - k->omega[a], dv = key2->v[a] - k->v[a];
+        s2[a] = (dw * dw > s2[a]) ? dw * dw : s2[a];
+        v2 += dv * dv;
+    }
+    s2[3] = (v2 > s2[3]) ? v2 : s2[3];
+    return 1;
+}
+
+/*
+ * The nuisances freed apart and together, the largest shift of each quantity taken:
+ * each release is a way the model can be wrong, and together one can cancel another's
+ * shift (TUM k5 s1: omega's shift in the joint step a third of f's alone), while
+ * together they can also reach what neither does alone. Measured on realbench's known
+ * focal rows, within 3 sd of omega / v: TUM plain f alone 9 / 8 of 15, the shutter
+ * alone 7 / 7, both together 9 / 10, the largest of the three 13 / 13; RS-corrected
+ * 11 / 13, 11 / 12, 13 / 14, 15 / 15; the synthetic control unchanged (34 / 34 of 36).
+ */
+void flowcal_focal_doubt(flowcal_ctx *cx, flowcal_real phi, flowcal_doubt_ws *ws,
+                         flowcal_key *key2, flowcal_cw *cw)
+{
+    const flowcal_key *k = &cx->key;
+    flowcal_real *H = ws->H, *g = ws->g, *sc = ws->sc, *s2 = ws->s2, w;
+    int a, b, q;
+    flowcal_param_derivative(k, FLOWCAL_MODEL_FREE, ws->D, &ws->dir);
+    flowcal_key_to_cw(k, cw);
+    if (doubt_sums(cx, cw, ws) < (size_t)(4 * NPD)) {
+        return;
+    }
+    /* Jacobi-scaled: the coordinates' units differ by orders */
+    for (a = 0; a < 4; a++) {
+        s2[a] = 0;
+    }
+    for (a = 0; a < NPD; a++) {
+        if (!(H[a * NPD + a] > 0)) {
+            return;
+        }
+        sc[a] = FLOWCAL_R(1) / FLOWCAL_SQRT(H[a * NPD + a]);
+    }
+    for (a = 0; a < NPD; a++) {
+        for (b = a + 1; b < NPD; b++) {
+            H[a * NPD + b] *= sc[a] * sc[b];
+        }
+        g[a] *= sc[a];
+    }
+    /* f and fdot free (the shutter held), the shutter free (f and fdot held), both */
+    for (q = 0; q < 3; q++) {
+        static const signed char lo[3] = {FLOWCAL_NP, 0, 0}, hi[3] = {NPD, 2, 0};
+        if (doubt_step(ws, lo[q], hi[q])) {
+            (void)largest_shift(k, key2, ws);
+        }
+    }
+    w = FLOWCAL_R(1) - FLOWCAL_R(1) / phi;
+    for (a = 0; a < 3; a++) {
+        if (cx->sd[2 + a] < FLOWCAL_REAL_MAX) {
+            cx->sd[2 + a] = FLOWCAL_SQRT(cx->sd[2 + a] * cx->sd[2 + a] + w * s2[a]);
+        }
     }
     if (cx->sd[5] < FLOWCAL_REAL_MAX) {
-        cx->sd[5] = FLOWCAL_SQRT(cx->sd[5] * cx->sd[5] + w * c2);
+        cx->sd[5] = FLOWCAL_SQRT(cx->sd[5] * cx->sd[5] + w * s2[3]);
     }
 }
 
