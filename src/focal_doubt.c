@@ -14,26 +14,29 @@
  * weights it, 1 - 1/phi with phi the jackknife's dispersion (the evidence of model
  * error; egomotion.c asks only beyond FLOWCAL_DOUBT_PHI).
  *
- * The shutter's coordinates. A rolling shutter reads row y at t + g y; with the angular
- * velocity changing at a rate alpha, a sample's velocity is that of the rotation
- * omega + g y alpha: the rotation's field at the sample, times its row, for the three
- * axes (beta = g alpha). With the rotation constant over the readout nothing is left
- * (rolling_shutter.c), and the line delay's own factor on the velocities is second
- * order at zero. Freeing beta moves (omega, v) toward what the correction from tracks
- * gives (section 8 of docs/method.md): on TUM's plain flow, the shift from the tracks'
- * correction, taken as doubt, covers omega on 14 and v on 15 of the 15.
+ * The shutter's coordinates. A rolling shutter reads row y at t + g y (g the line
+ * delay). Its first-order effects on a sample's velocity: the factor 1 / (1 + g mdot_y)
+ * on it (rolling_shutter.c), and with the angular velocity changing at a rate alpha,
+ * the velocity of the rotation omega + g y alpha (beta = g alpha: the rotation's field
+ * at the sample times its row, for the three axes). With the rotation constant over
+ * the readout only the factor is left; positions need nothing (rolling_shutter.c).
+ * Freeing them moves (omega, v) toward what the correction from tracks gives (section 8
+ * of docs/method.md): on TUM's plain flow, the shift from the tracks' correction, taken
+ * as doubt, covers omega on 14 and v on 15 of the 15.
  *
  * What. Gauss-Newton steps from the answer on the least-squares normal equations of the
- * Sampson distances on the mask over the ten coordinates (the derivative of the pair
+ * Sampson distances on the mask over the eleven coordinates (the derivative of the pair
  * along the free model's, param.c; the derivative of the residual along the velocity
- * for beta), Jacobi-scaled: one with f and fdot free, one with beta free, one with
- * both, each quantity's largest shift taken (flowcal_focal_doubt()). Steps and not
+ * for the shutter's), Jacobi-scaled: one for each combination of the three nuisances
+ * freed (f and fdot, the changing rotation, the line delay), the rest held, and each
+ * quantity takes the largest shift of the seven (flowcal_focal_doubt()). Steps and not
  * refinements: the quadratic model at the answer is what the jackknife reads too, and a
  * refinement of the free model leaves for another basin (TUM: v 140-170 degrees off on
  * 5 of 15 flows).
  *
- * Cost: one pass over the mask (a residual, its derivative over the pair, ten
- * coordinates' sums), three 10 x 10 Cholesky factors; egomotion.c calls it only where the
+ * Cost: one pass over the mask (a residual, its derivative over the pair, eleven
+ * coordinates' sums), seven 11 x 11 Cholesky factors (M4F: 0.24 M instructions in
+ * all at n = 200); egomotion.c calls it only where the
  * jackknife's dispersion shows model error, so flow that meets the noise model does not
  * pay it.
  */
@@ -47,9 +50,20 @@
 
 #define NPD FLOWCAL_DOUBT_NP
 
-/* The rotation's field at m (calibration frame, focal f) about each axis, times the row
- * m[1]: (B[2j], B[2j+1]) for axis j. Any basis of that space gives the same step. */
-static void shutter_field(const flowcal_real m[2], flowcal_real f, flowcal_real B[6])
+/* The coordinates each step holds (bit a: coordinate a): f and fdot are 0 and 1, the
+ * changing rotation 7 to 9, the line delay 10. */
+#define HOLD_F 0x003u
+#define HOLD_ROTATION 0x380u
+#define HOLD_DELAY 0x400u
+static const unsigned block[3] = {HOLD_F, HOLD_ROTATION, HOLD_DELAY};
+typedef char flowcal_doubt_np_is_11[(NPD == 11) ? 1 : -1];
+
+/* The shutter's velocity fields at the sample (m, md; calibration frame, focal f): the
+ * rotation's field about each axis times the row m[1], (B[2j], B[2j+1]) for axis j, and
+ * the line delay's, -md md[1] (the factor 1 / (1 + g md[1]) at g = 0; rolling_shutter.c).
+ * Any basis of that space gives the same step. */
+static void shutter_field(const flowcal_real m[2], const flowcal_real md[2], flowcal_real f,
+                          flowcal_real B[8])
 {
     const flowcal_real x = m[0], y = m[1], xy = x * y / f;
     B[0] = y * xy;
@@ -58,6 +72,8 @@ static void shutter_field(const flowcal_real m[2], flowcal_real f, flowcal_real 
     B[3] = -y * xy;
     B[4] = y * y;
     B[5] = -y * x;
+    B[6] = -md[0] * md[1];
+    B[7] = -md[1] * md[1];
 }
 
 /* The Cholesky factor of the n x n A (full, symmetric) in its lower triangle, in place;
@@ -145,10 +161,10 @@ FLOWCAL_NOINLINE static size_t doubt_sums(const flowcal_ctx *cx, const flowcal_c
             }
             J[a] = s;
         }
-        /* beta moves the velocity by B: r moves by -W m . B (r's velocity term is
-         * m . (w x mdot) = -mdot . (w x m)) */
-        shutter_field(m, f, B);
-        for (a = 0; a < 3; a++) {
+        /* the shutter moves the velocity by B: r moves by -W m . B (r's velocity term
+         * is m . (w x mdot) = -mdot . (w x m)) */
+        shutter_field(m, md, f, B);
+        for (a = 0; a < 4; a++) {
             J[FLOWCAL_NP + a] = -(p.wm[0] * B[2 * a] + p.wm[1] * B[2 * a + 1]) / sq;
         }
         for (a = 0; a < NPD; a++) {
@@ -162,21 +178,21 @@ FLOWCAL_NOINLINE static size_t doubt_sums(const flowcal_ctx *cx, const flowcal_c
     return used;
 }
 
-/* The step with the coordinates from `lo` to `hi` - 1 held (ws->H: the scaled equations
- * in its upper triangle, ws->g their scaled gradient, ws->sc the scaling), in ws->x; 0 when the
- * free block is not positive definite. The factor goes into H's lower triangle and
- * diagonal, so the upper triangle serves every call. */
-static int doubt_step(flowcal_doubt_ws *ws, int lo, int hi)
+/* The step with the coordinates whose bit is set in `held` held at 0 (ws->H: the
+ * scaled equations in its upper triangle, ws->g their scaled gradient, ws->sc the
+ * scaling), in ws->x; 0 when the free block is not positive definite. The factor goes
+ * into H's lower triangle and diagonal, so the upper triangle serves every call. */
+static int doubt_step(flowcal_doubt_ws *ws, unsigned held)
 {
     flowcal_real *H = ws->H, *x = ws->x, *sc = ws->sc;
     int a, b;
     for (a = 0; a < NPD; a++) {
-        const int held = (a >= lo && a < hi);
+        const unsigned ha = (held >> a) & 1u;
         for (b = 0; b < a; b++) {
-            H[a * NPD + b] = (held || (b >= lo && b < hi)) ? FLOWCAL_R(0) : H[b * NPD + a];
+            H[a * NPD + b] = (ha | ((held >> b) & 1u)) ? FLOWCAL_R(0) : H[b * NPD + a];
         }
         H[a * NPD + a] = 1; /* Jacobi-scaled */
-        x[a] = held ? FLOWCAL_R(0) : -ws->g[a];
+        x[a] = ha ? FLOWCAL_R(0) : -ws->g[a];
     }
     if (!cholesky(H, NPD)) {
         return 0;
@@ -209,13 +225,16 @@ static int largest_shift(const flowcal_key *k, flowcal_key *key2, flowcal_doubt_
 }
 
 /*
- * The nuisances freed apart and together, the largest shift of each quantity taken:
- * each release is a way the model can be wrong, and together one can cancel another's
- * shift (TUM k5 s1: omega's shift in the joint step a third of f's alone), while
- * together they can also reach what neither does alone. Measured on realbench's known
- * focal rows, within 3 sd of omega / v: TUM plain f alone 9 / 8 of 15, the shutter
- * alone 7 / 7, both together 9 / 10, the largest of the three 13 / 13; RS-corrected
- * 11 / 13, 11 / 12, 13 / 14, 15 / 15; the synthetic control unchanged (34 / 34 of 36).
+ * Every combination of the nuisances freed, the largest shift of each quantity taken:
+ * each is a way the model can be wrong; together one can cancel another's shift (TUM
+ * k5 s1: omega's shift with f and the rotation free a third of f's alone), and reach
+ * what none does alone; and the largest over every combination cannot shrink when a
+ * nuisance is added, which the largest over a few chosen ones did (TUM k4 s1: v's
+ * shift with all free a fifth of that with f and the rotation). Measured on realbench's
+ * known-focal rows, within 3 sd of omega / v of 15: TUM plain, f alone 9 / 8, f and
+ * the rotation apart and together 13 / 13, every combination of the three 14 / 14;
+ * RS-corrected 11 / 13, 15 / 15, 15 / 15; the synthetic control unchanged (34 / 34
+ * of 36).
  */
 void flowcal_focal_doubt(flowcal_ctx *cx, flowcal_real phi, flowcal_doubt_ws *ws,
                          flowcal_key *key2, flowcal_cw *cw)
@@ -244,10 +263,14 @@ void flowcal_focal_doubt(flowcal_ctx *cx, flowcal_real phi, flowcal_doubt_ws *ws
         }
         g[a] *= sc[a];
     }
-    /* f and fdot free (the shutter held), the shutter free (f and fdot held), both */
-    for (q = 0; q < 3; q++) {
-        static const signed char lo[3] = {FLOWCAL_NP, 0, 0}, hi[3] = {NPD, 2, 0};
-        if (doubt_step(ws, lo[q], hi[q])) {
+    /* every combination of the three freed (f and fdot, the changing rotation, the line
+     * delay), the others held: bit j of q frees block j */
+    for (q = 1; q < 8; q++) {
+        unsigned held = 0;
+        for (a = 0; a < 3; a++) {
+            held |= ((q >> a) & 1) ? 0u : block[a];
+        }
+        if (doubt_step(ws, held)) {
             (void)largest_shift(k, key2, ws);
         }
     }

@@ -232,10 +232,11 @@ static int known_within(const scene *s, double k)
  * (focal_doubt.c) adds what the flow's pull on them says, where the jackknife's
  * dispersion shows model error (36 of the 60 scenes with it, 2 of the control).
  * Measured over seeds 1..60 (RelWithDebInfo, double and float alike): with model error
- * 46 of 60 answers within 3 sd (42 with the jackknife alone), the control 54 of 60
- * either way. The bounds sit two binomial sd (3.3 answers) below: 39 and 50. The
- * doubt's effect is larger on TUM's hand-held shutter (realbench's `focal` rows: omega
- * 2 -> 13 of 15 within 3 sd), which no synthetic set here reproduces. */
+ * 48 of 60 answers within 3 sd (42 with the jackknife alone), the control 54 of 60
+ * either way. The bounds sit about two binomial sd (3.1 answers) below, for the boards'
+ * and fast-math's builds: 41 and 50. Here the doubt adds 6 of 60; on TUM's hand-held
+ * shutter it adds 12 of 15 (omega 2 -> 14 within 3 sd), which tests/real/test_tum.py
+ * checks. */
 static void test_known_focal_coverage(void **state)
 {
     uint64_t seed;
@@ -259,7 +260,7 @@ static void test_known_focal_coverage(void **state)
     print_message("known focal: model error %d of %d ok within 3 sd, control %d of %d\n",
                   me, me_ok, ctl, ctl_ok);
 #if FLOWCAL_WITH_UNCERTAINTY && FLOWCAL_WITH_SELF_CALIBRATION
-    assert_true(me >= 39);
+    assert_true(me >= 41);
     assert_true(ctl >= 50);
 #endif
 }

@@ -134,7 +134,7 @@ ACCEPT_MEDIAN_F = 0.10      # issue 6 acceptance, met on the RS-corrected flow
 
 
 def _evaluate(work, rs):
-    configs = {c: run_tum.CONFIGS[c] for c in CONFIGS}
+    configs = {c: run_tum.CONFIGS[c] for c in CONFIGS + ("focal",)}
     return run_tum.evaluate(DATA, run_tum.DEFAULT_CALIB, work, run_tum.STEPS,
                             configs=configs, progress=False, rs_readout=rs)
 
@@ -347,3 +347,30 @@ def test_default_no_wrong_basin(runs):
     assert len(got) >= 18, len(got)
     assert not back, back
     assert zooms <= 6, (zooms, len(got))
+
+
+def test_known_focal_sigma_covers(runs):
+    """The known-focal sd of omega and v hold the model error the whole image shares
+    (src/focal_doubt.c): on the plain flow with the calibration's f, every omega
+    component within 3 omega_sigma of the window truth on 14 of 15 flows and v within 3
+    v_dir_sigma on 14 (2 and 2 with the jackknife alone, 2026-12-24); the RS-corrected
+    flow 15 and 15 (7 and 10). Bounds 12 and 13 of 15 plain, 13 and 13 RS-corrected:
+    the doubt's loss, not a frame's luck."""
+    got = {}
+    for tag in ("plain", "rs"):
+        om = v = n = 0
+        for r in runs[tag]["rows"]:
+            o = r["solves"]["focal"]
+            if o["status"] != "ok" or o.get("omega_sigma") is None:
+                continue
+            n += 1
+            d = np.abs(np.asarray(o["omega"]) - np.asarray(r["omega_win"]))
+            om += bool(np.all(d <= 3 * np.asarray(o["omega_sigma"])))
+            a, b = np.asarray(o["v_dir"]), np.asarray(r["v_win"])
+            ang = np.degrees(np.arccos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b),
+                                               -1, 1)))
+            v += bool(ang <= 3 * o["v_dir_sigma_deg"])
+        got[tag] = (om, v, n)
+    assert got["plain"][2] == 15 and got["rs"][2] == 15, got
+    assert got["plain"][0] >= 12 and got["plain"][1] >= 12, got
+    assert got["rs"][0] >= 13 and got["rs"][1] >= 13, got

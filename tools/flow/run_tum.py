@@ -79,6 +79,8 @@ CONFIGS = {
     "no-robust+kappa": {"robust": False, "noise_ratio": "KAPPA", "model": "free"},
     # TUM's focal length is constant: f unknown, fdot = 0 (FLOWCAL_MODEL_FIXED_FOCAL)
     "fixed-focal": {"model": "fixed_focal"},
+    # ego-motion with the calibration's f (FLOWCAL_MODEL_KNOWN_FOCAL)
+    "focal": {"model": "known_focal", "focal": "F_TRUE"},
 }
 PER_FRAME = ("default", "no-robust", "fixed-focal")   # configurations with per-frame tables
 FUSE_CONFIGS = ("default", "fixed-focal", "no-robust")
@@ -241,7 +243,8 @@ def evaluate(data=DEFAULT_DATA, calib=DEFAULT_CALIB, work=os.path.join(REPO, "bu
                "cos_v12_w12": float((vw[:2] @ omw[:2]) / (np.linalg.norm(vw[:2]) * np.linalg.norm(omw[:2]))),
                "lateral": float(np.linalg.norm(vw[:2]) / np.linalg.norm(vw))}
         for name, opts in configs.items():
-            opts = {key: (kappa if val == "KAPPA" else val) for key, val in opts.items()}
+            opts = {key: (kappa if val == "KAPPA" else f_true if val == "F_TRUE" else val)
+                    for key, val in opts.items()}
             est = solve(ff.xy, ff.uv, cal, opts)
             est["f_true"] = f_true
             est["err"] = errors(est, f_true, om5, v5)
