@@ -33,10 +33,10 @@ STAGES = [
     ('LMedS, local optimisation included', ['flowcal_lmeds']),
     ('  of which local optimisation', ['local_opt']),
     ('J1 + IRLS steps, both starts', ['flowcal_fit']),
-    ('closed form / focal grid', ['seed_key']),
+    ('closed form / focal grid', ['flowcal_seed']),
     ('Levenberg-Marquardt: starts, finish, AUTO, sigma', ['flowcal_refine']),
-    ('  of which the finish\'s cell sums and the block jackknife',
-     ['flowcal_block_sums', 'flowcal_block_jackknife']),
+    ('  of which the finish: cell sums, block jackknife, covariance',
+     ['flowcal_uncertainty']),
 ]
 
 # The eigen-solvers bench/run.sh puts behind flowcal_eigen9(): (results key, label)
@@ -243,16 +243,20 @@ def peer_icount(text):
 
 
 def m4f(icount_md):
-    m = re.search(r'\| m4f-float-O2 \| (\d+) \| (\d+) \| (\d+) \|', icount_md or '')
+    """(median self-calibration instructions, commit) from ICOUNT.md's summary table
+    (min | median | max per configuration)."""
+    summary = (icount_md or '').split('## Summary')[-1] if '## Summary' in (icount_md or '') else ''
+    m = re.search(r'\| m4f-float-O2 \| (\d+) \| (\d+) \| (\d+) \|', summary)
     at = re.search(r'at ([0-9a-f]{7,})', icount_md or '')
     return (int(m.group(2)), at.group(1) if at else '?') if m else (None, None)
 
 
 def footprint(fp_md):
-    """(stack bytes, library objects' total bytes, commit) of the m4f-Os section."""
+    """(stack bytes, libflowcal's linked .text + .rodata in solve_probe.elf, commit) of
+    the m4f-Os section: what a firmware carries, not the objects it does not link."""
     sec = (fp_md or '').split('## m4f-O2')[0]
     st = re.search(r'Worst-case stack of `flowcal_solve`: \*\*(\d+) bytes\*\*', sec)
-    tot = re.search(r'\| \*\*total\*\* \| \*\*(\d+)\*\* \| \*\*(\d+)\*\*', sec)
+    tot = re.search(r'\| libflowcal \| (\d+) \| (\d+) \|', sec)
     at = re.search(r'`([0-9a-f]{7,}[^`]*)`', fp_md or '')
     return (int(st.group(1)) if st else None,
             (int(tot.group(1)) + int(tot.group(2))) if tot else None,
@@ -320,7 +324,7 @@ def targets(p, times, speed, m4f_med, m4f_at, stack, fp_at, code):
       % ('%d B, M4F float -Os (FOOTPRINT.md, at %s)' % (stack, fp_at)
          if stack else 'FOOTPRINT.md not found', met(stack is not None and stack <= 512)))
     p('| library code ≤ 12 KiB at -Os | %s | %s |'
-      % ('%.1f KiB of library objects (.text + .rodata; FOOTPRINT.md)' % (code / 1024)
+      % ('%.1f KiB linked by a solve (.text + .rodata; FOOTPRINT.md, m4f-Os)' % (code / 1024)
          if code else 'FOOTPRINT.md not found',
          met(code is not None and code <= 12 * 1024)))
     p('')
@@ -384,6 +388,19 @@ def frame_rate(p, results):
         p('| real flow: known-focal ω and v no worse than before (TUM 8.7%% / 10.2°, '
           'TUM-RS 5.6%% / 3.6°) | %s (`tools/flow/gyro_study.py`, row "none") | %s |'
           % ('; '.join('%s %s%% / %s°' % (g, o, v) for g, _, o, v in real), met(ok)))
+    try:
+        with open(os.path.join(results, 'realbench.json')) as fh:
+            rbg = json.load(fh).get('groups', {})
+    except (OSError, ValueError):
+        rbg = {}
+    for g in ('tum', 'tum-rs', 'oxford'):
+        fs = rbg.get(g, {}).get('focal_summary')
+        if fs and fs.get('answered'):
+            wo, wv = fs.get('omega_within_3sigma'), fs.get('v_within_3sigma')
+            p('| real flow, %s: known-focal ω and v within 3σ in ≥ 90%% of the answers | '
+              'ω %.0f%%, v %.0f%% of %d (`tools/flow/realbench.py`, method `focal`) | %s |'
+              % (g, 100 * wo, 100 * wv, fs['answered'],
+                 met(wo is not None and wv is not None and wo >= 0.9 and wv >= 0.9)))
     for cfg, lim, what in (('m4f-Os+egomotion', 10, 'ego-motion configuration'),
                            ('m4f-Os', 29, 'full configuration')):
         if cfg in code:
