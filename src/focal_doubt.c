@@ -275,13 +275,13 @@ void flowcal_focal_doubt(flowcal_ctx *cx, flowcal_real phi, flowcal_doubt_ws *ws
         }
     }
     w = FLOWCAL_R(1) - FLOWCAL_R(1) / phi;
-    for (a = 0; a < 3; a++) {
-        if (cx->sd[2 + a] < FLOWCAL_REAL_MAX) {
-            cx->sd[2 + a] = FLOWCAL_SQRT(cx->sd[2 + a] * cx->sd[2 + a] + w * s2[a]);
+    for (a = 0; a < 4; a++) {
+        flowcal_real *sd = &cx->sd[(a < 3) ? 2 + a : 5];
+        if (*sd < FLOWCAL_REAL_MAX) {
+            const flowcal_real var = *sd * *sd + w * s2[a];
+            /* a shift past the range of reals: the direction is not fixed */
+            *sd = (var < FLOWCAL_REAL_MAX) ? FLOWCAL_SQRT(var) : FLOWCAL_REAL_MAX;
         }
-    }
-    if (cx->sd[5] < FLOWCAL_REAL_MAX) {
-        cx->sd[5] = FLOWCAL_SQRT(cx->sd[5] * cx->sd[5] + w * s2[3]);
     }
 }
 
