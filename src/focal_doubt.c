@@ -59,21 +59,21 @@ static const unsigned block[3] = {HOLD_F, HOLD_ROTATION, HOLD_DELAY};
 typedef char flowcal_doubt_np_is_11[(NPD == 11) ? 1 : -1];
 
 /* The shutter's velocity fields at the sample (m, md; calibration frame, focal f): the
- * rotation's field about each axis times the row m[1], (B[2j], B[2j+1]) for axis j, and
- * the line delay's, -md md[1] (the factor 1 / (1 + g md[1]) at g = 0; rolling_shutter.c).
- * Any basis of that space gives the same step. */
+ * rotation's field about each axis j times the row m[1], B[j], and the line delay's,
+ * B[3] = -md md[1] (the factor 1 / (1 + g md[1]) at g = 0; rolling_shutter.c). Any basis
+ * of that space gives the same step. */
 static void shutter_field(const flowcal_real m[2], const flowcal_real md[2], flowcal_real f,
-                          flowcal_real B[8])
+                          flowcal_real B[4][2])
 {
     const flowcal_real x = m[0], y = m[1], xy = x * y / f;
-    B[0] = y * xy;
-    B[1] = y * (f + y * y / f);
-    B[2] = -y * (f + x * x / f);
-    B[3] = -y * xy;
-    B[4] = y * y;
-    B[5] = -y * x;
-    B[6] = -md[0] * md[1];
-    B[7] = -md[1] * md[1];
+    B[0][0] = y * xy;
+    B[0][1] = y * (f + y * y / f);
+    B[1][0] = -y * (f + x * x / f);
+    B[1][1] = -y * xy;
+    B[2][0] = y * y;
+    B[2][1] = -y * x;
+    B[3][0] = -md[0] * md[1];
+    B[3][1] = -md[1] * md[1];
 }
 
 /* The Cholesky factor of the n x n A (full, symmetric) in its lower triangle, in place;
@@ -125,7 +125,7 @@ FLOWCAL_NOINLINE static size_t doubt_sums(const flowcal_ctx *cx, const flowcal_c
                                           flowcal_doubt_ws *ws)
 {
     const flowcal_real kap = FLOWCAL_SQRT(cx->ks2), f = cx->key.f;
-    flowcal_real *H = ws->H, *g = ws->g, *Jp = ws->Jp, *J = ws->J, *B = ws->B;
+    flowcal_real *H = ws->H, *g = ws->g, *Jp = ws->Jp, *J = ws->J, (*B)[2] = ws->B;
     size_t i, used = 0;
     int a, b, q;
     for (a = 0; a < NPD * NPD; a++) {
@@ -165,7 +165,7 @@ FLOWCAL_NOINLINE static size_t doubt_sums(const flowcal_ctx *cx, const flowcal_c
          * is m . (w x mdot) = -mdot . (w x m)) */
         shutter_field(m, md, f, B);
         for (a = 0; a < 4; a++) {
-            J[FLOWCAL_NP + a] = -(p.wm[0] * B[2 * a] + p.wm[1] * B[2 * a + 1]) / sq;
+            J[FLOWCAL_NP + a] = -(p.wm[0] * B[a][0] + p.wm[1] * B[a][1]) / sq;
         }
         for (a = 0; a < NPD; a++) {
             for (b = a; b < NPD; b++) {

@@ -30,7 +30,7 @@ typedef struct flowcal_doubt_ws {
     flowcal_real H[FLOWCAL_DOUBT_NP * FLOWCAL_DOUBT_NP], g[FLOWCAL_DOUBT_NP];
     flowcal_real sc[FLOWCAL_DOUBT_NP], x[FLOWCAL_DOUBT_NP];
     flowcal_real D[9 * FLOWCAL_NP];
-    flowcal_real Jp[9], J[FLOWCAL_DOUBT_NP], B[8], s2[4];
+    flowcal_real Jp[9], J[FLOWCAL_DOUBT_NP], B[4][2], s2[4];
     flowcal_dir_ws dir;
 } flowcal_doubt_ws;
 
