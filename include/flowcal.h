@@ -284,8 +284,14 @@ typedef struct flowcal_result {
      * s^2 H^-1 when the samples fill fewer than 6 cells. Not a bound on a bias that
      * moves every part of the image alike. Under FLOWCAL_MODEL_AUTO f_sigma and
      * v_dir_sigma also hold the doubt between the two models (see flowcal_model):
-     * how far f and v move between them, beyond noise. 0 for what the
-     * model holds fixed; FLOWCAL_REAL_MAX where the data do not fix a parameter. */
+     * how far f and v move between them, beyond noise. With a known f (and no
+     * gyro) omega_sigma and v_dir_sigma also hold how far they move when the flow
+     * may free f, a changing rotation over a rolling shutter's readout and a line
+     * delay, where the jackknife shows model error. The flow measures f through
+     * q = 1/f^2, so f's interval is longer above f than below: f_sigma (and
+     * f_sigma_noise) are the half-width of f's image of q's +-1 sd interval, the
+     * plain sd where f is well determined. 0 for what the model holds fixed;
+     * FLOWCAL_REAL_MAX where the data do not fix a parameter. */
     flowcal_real f_sigma;      /* pixels */
     flowcal_real fdot_sigma;   /* pixels per unit time */
     flowcal_real omega_sigma[3]; /* radians per unit time, per component */

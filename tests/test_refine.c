@@ -277,7 +277,8 @@ static void test_sigma_grows(void **state)
 /* On constant-focal scenes, fixing fdot = 0 makes f no worse (RMS over 150 noisy
  * scenes), and knowing f makes omega and v better. */
 /* Flow too noisy for its motion: the library says f is undetermined rather than
- * answering (and every f it does give has f_sigma < f / 2); the calibrated case
+ * answering (and every f it does give has a finite f_sigma: the refinement's sd under
+ * f / 2, taken through q = 1/f^2, model.c's q_halfwidth()); the calibrated case
  * mostly still answers the motion. Its model has fdot = 0 while these scenes zoom by
  * 1% of f a frame, a flow of 2-3 px at the image's edge against 1.5 px of motion:
  * where the fit's residual reaches half the flow it says no_consensus, or where the
@@ -299,7 +300,7 @@ static void test_focal_undetermined(void **state)
         st = solve(&s, FLOWCAL_MODEL_FREE, 0, &r);
         if (st == FLOWCAL_OK) {
             answered++;
-            assert_true(2 * r.f_sigma < r.calib.f);
+            assert_true(r.f_sigma > 0 && r.f_sigma < FLOWCAL_REAL_MAX);
         } else if (st == FLOWCAL_ERR_FOCAL_UNDETERMINED) {
             undetermined++;
             st = solve(&s, FLOWCAL_MODEL_KNOWN_FOCAL, s.f, &r);
