@@ -241,6 +241,18 @@ static void test_tracks_bad_input(void **state)
     opt.min_frames = 0;
     opt.line_delay = nan_;
     assert_int_equal(flowcal_tracks_flow(&tr, &opt, &out), FLOWCAL_ERR_NONFINITE);
+    opt.line_delay = 0;
+    opt.row0 = nan_;
+    assert_int_equal(flowcal_tracks_flow(&tr, &opt, &out), FLOWCAL_ERR_NONFINITE);
+    out.flow = NULL;
+    assert_int_equal(flowcal_tracks_flow(&tr, &opt, &out), FLOWCAL_ERR_BAD_ARG);
+    out.flow = flow;
+    if (sizeof(size_t) < 8) { /* the most slots: sizeable with a 64-bit size_t only */
+        assert_int_equal(flowcal_tracks_size(0xFFFFFFFFu, FLOWCAL_TRACKS_MAX_WINDOW), 0);
+    } else {
+        assert_true(flowcal_tracks_size(0xFFFFFFFFu, FLOWCAL_TRACKS_MAX_WINDOW) >
+                    (size_t)0xFFFFFFFFu);
+    }
     assert_true(canary_intact(mem + 1 + need, sizeof mem - 1 - need));
 }
 
@@ -379,7 +391,47 @@ static void test_stream_bad_input(void **state)
     o.stride = 1;
     o.converged = (flowcal_real)NAN;
     assert_int_equal(flowcal_stream_init(&str, 8, &o, mem, sizeof mem), FLOWCAL_ERR_NONFINITE);
+    o.converged = 0; /* converged must be > 0 */
+    assert_int_equal(flowcal_stream_init(&str, 8, &o, mem, sizeof mem), FLOWCAL_ERR_BAD_ARG);
     o.converged = (flowcal_real)0.02;
+    /* each option out of its range, one at a time: the size is 0 and init refuses */
+    {
+        flowcal_stream_options b;
+        int k;
+        for (k = 0; k < 6; k++) {
+            b = o;
+            switch (k) {
+            case 0: b.window = 1; break;
+            case 1: b.window = FLOWCAL_TRACKS_MAX_WINDOW + 2; break;
+            case 2: b.track.min_frames = b.window + 1; break;
+            case 3: b.history = 0; break;
+            case 4: b.history = 65536; break;
+            default: b.converged = -1; break;
+            }
+            assert_int_equal(flowcal_stream_size(8, &b), 0);
+            assert_int_equal(flowcal_stream_init(&str, 8, &b, mem, sizeof mem),
+                             FLOWCAL_ERR_BAD_ARG);
+        }
+    }
+    assert_int_equal(flowcal_stream_init(NULL, 8, &o, mem, sizeof mem), FLOWCAL_ERR_BAD_ARG);
+    assert_int_equal(flowcal_stream_init(&str, 8, &o, NULL, sizeof mem), FLOWCAL_ERR_BAD_ARG);
+    assert_int_equal(flowcal_stream_init(&str, 0, &o, mem, sizeof mem), FLOWCAL_ERR_BAD_ARG);
+    /* the most slots: with a 32-bit size_t their arrays cannot be sized (no size, no
+     * stream); with a 64-bit one they can, and this memory is too small */
+    {
+        const size_t big = flowcal_stream_size(0xFFFFFFFFu, &o);
+        if (sizeof(size_t) < 8) {
+            assert_int_equal(big, 0);
+            assert_int_equal(flowcal_stream_init(&str, 0xFFFFFFFFu, &o, mem, sizeof mem),
+                             FLOWCAL_ERR_BAD_ARG);
+        } else {
+            assert_true(big > (size_t)0xFFFFFFFFu);
+            assert_int_equal(flowcal_stream_init(&str, 0xFFFFFFFFu, &o, mem, sizeof mem),
+                             FLOWCAL_ERR_WORKSPACE);
+        }
+    }
+    /* the defaults (opt NULL) are the options' */
+    assert_int_equal(flowcal_stream_init(&str, 8, NULL, mem, sizeof mem), FLOWCAL_OK);
     assert_int_equal(flowcal_stream_init(&str, 8, &o, mem, flowcal_stream_size(8, &o) - 1),
                      FLOWCAL_ERR_WORKSPACE);
     assert_int_equal(flowcal_stream_init(&str, 8, &o, mem + 3, flowcal_stream_size(8, &o)),
