@@ -285,24 +285,6 @@ static int chol5(const flowcal_real H[FLOWCAL_NQ * FLOWCAL_NQ], flowcal_real lam
     return 1;
 }
 
-/* Solves L L^T x = b in place. */
-static void chol5_solve(const flowcal_real L[FLOWCAL_NQ * FLOWCAL_NQ], flowcal_real x[FLOWCAL_NQ])
-{
-    int i, k;
-    for (i = 0; i < FLOWCAL_NQ; i++) {
-        for (k = 0; k < i; k++) {
-            x[i] -= L[i * FLOWCAL_NQ + k] * x[k];
-        }
-        x[i] /= L[i * FLOWCAL_NQ + i];
-    }
-    for (i = FLOWCAL_NQ - 1; i >= 0; i--) {
-        for (k = i + 1; k < FLOWCAL_NQ; k++) {
-            x[i] -= L[k * FLOWCAL_NQ + i] * x[k];
-        }
-        x[i] /= L[i * FLOWCAL_NQ + i];
-    }
-}
-
 /* k moved by the step x (ws->t1, t2: the tangents at k). */
 static void motion_step(const flowcal_key *k, const flowcal_real x[FLOWCAL_NQ],
                  const flowcal_ego_ws *ws, flowcal_key *out)
@@ -357,7 +339,7 @@ FLOWCAL_NOINLINE static flowcal_status motion_refine(flowcal_ctx *cx, flowcal_re
                 for (a = 0; a < FLOWCAL_NQ; a++) {
                     x[a] = -at->g[a];
                 }
-                chol5_solve(ws->L, x);
+                flowcal_chol_solve(ws->L, FLOWCAL_NQ, x);
                 if (!(-(at->g[0] * x[0] + at->g[1] * x[1] + at->g[2] * x[2] +
                         at->g[3] * x[3] + at->g[4] * x[4]) *
                           (flowcal_real)used >
@@ -492,7 +474,7 @@ FLOWCAL_NOINLINE static flowcal_real motion_deviations(flowcal_ctx *cx, int cur,
             bad = 1;
             break;
         }
-        chol5_solve(L, x);
+        flowcal_chol_solve(L, FLOWCAL_NQ, x);
         held++;
         /* Welford: m2 += (x - old mean)(x - new mean), the diagonal */
         for (a = 0; a < FLOWCAL_NQ; a++) {
@@ -516,7 +498,7 @@ FLOWCAL_NOINLINE static flowcal_real motion_deviations(flowcal_ctx *cx, int cur,
             for (j = 0; j < FLOWCAL_NQ; j++) {
                 x[j] = (j == a) ? FLOWCAL_R(1) : FLOWCAL_R(0);
             }
-            chol5_solve(L, x);
+            flowcal_chol_solve(L, FLOWCAL_NQ, x);
             if (own) {
                 cov[a] = s2 * x[a];
             } else if (x[a] > 0) {
@@ -595,7 +577,7 @@ FLOWCAL_NOINLINE static flowcal_status gyro_step(flowcal_ctx *cx, flowcal_real c
         for (a = 0; a < FLOWCAL_NQ; a++) {
             x[a] = -at->g[a];
         }
-        chol5_solve(ws->L, x);
+        flowcal_chol_solve(ws->L, FLOWCAL_NQ, x);
         motion_step(key, x, ws, &ws->next);
         motion_distances(cx, &ws->next, 0, ws);
         c1 = scratch_cost(cx, c2, &ws->next, ws);

@@ -42,9 +42,11 @@
  */
 #include "focal_doubt.h"
 #include "distance.h"
+#include "normal_matrix.h"
 #include "normalize.h"
 #include "pair.h"
 #include "param.h"
+#include "stats.h"
 
 #if FLOWCAL_WITH_SELF_CALIBRATION /* the whole file (flowcal_config.h) */
 
@@ -101,24 +103,6 @@ static int cholesky(flowcal_real *A, int n)
     return 1;
 }
 
-/* Solves L L^T x = b in place (L from cholesky()). */
-static void cholesky_solve(const flowcal_real *L, int n, flowcal_real *x)
-{
-    int i, k;
-    for (i = 0; i < n; i++) {
-        for (k = 0; k < i; k++) {
-            x[i] -= L[i * n + k] * x[k];
-        }
-        x[i] /= L[i * n + i];
-    }
-    for (i = n - 1; i >= 0; i--) {
-        for (k = i + 1; k < n; k++) {
-            x[i] -= L[k * n + i] * x[k];
-        }
-        x[i] /= L[i * n + i];
-    }
-}
-
 /* The normal equations of the Sampson distances over the mask into ws->H (upper
  * triangle), ws->g; the samples used. */
 FLOWCAL_NOINLINE static size_t doubt_sums(const flowcal_ctx *cx, const flowcal_cw *cw,
@@ -135,18 +119,15 @@ FLOWCAL_NOINLINE static size_t doubt_sums(const flowcal_ctx *cx, const flowcal_c
         g[a] = 0;
     }
     for (i = 0; i < cx->n; i++) {
-        flowcal_real m[2], md[2], gr[4], r, gg, sq, d;
-        flowcal_parts p;
+        flowcal_real m[2], md[2], gr[4], wm[2], r, gg, sq, d;
         if (!cx->mask[i]) {
             continue;
         }
         flowcal_normalize_point(&cx->Tc, &cx->flow[i], m, md);
-        flowcal_residual_parts(cw, m, md, &p);
-        r = flowcal_residual_of(&p, m);
-        gr[0] = FLOWCAL_R(2) * p.cm[0] + p.wd[0];
-        gr[1] = FLOWCAL_R(2) * p.cm[1] + p.wd[1];
-        gr[2] = -kap * p.wm[0];
-        gr[3] = -kap * p.wm[1];
+        flowcal_residual_grad(cw, kap, m, md, &r, gr);
+        /* W m (distance.h's wm): r's derivative along the velocity is -W m */
+        wm[0] = cw->w[1] - cw->w[2] * m[1];
+        wm[1] = cw->w[2] * m[0] - cw->w[0];
         gg = gr[0] * gr[0] + gr[1] * gr[1] + gr[2] * gr[2] + gr[3] * gr[3];
         if (!(gg > 0)) {
             continue;
@@ -165,7 +146,7 @@ FLOWCAL_NOINLINE static size_t doubt_sums(const flowcal_ctx *cx, const flowcal_c
          * is m . (w x mdot) = -mdot . (w x m)) */
         shutter_field(m, md, f, B);
         for (a = 0; a < 4; a++) {
-            J[FLOWCAL_NP + a] = -(p.wm[0] * B[a][0] + p.wm[1] * B[a][1]) / sq;
+            J[FLOWCAL_NP + a] = -(wm[0] * B[a][0] + wm[1] * B[a][1]) / sq;
         }
         for (a = 0; a < NPD; a++) {
             for (b = a; b < NPD; b++) {
@@ -197,7 +178,7 @@ static int doubt_step(flowcal_doubt_ws *ws, unsigned held)
     if (!cholesky(H, NPD)) {
         return 0;
     }
-    cholesky_solve(H, NPD, x);
+    flowcal_chol_solve(H, NPD, x);
     for (a = 0; a < NPD; a++) {
         x[a] *= sc[a];
     }

@@ -110,3 +110,20 @@ size_t flowcal_scatter_stride(size_t n)
     }
     return 1u; /* n a multiple of all six primes: impossible below 2^64, a guard */
 }
+
+void flowcal_chol_solve(const flowcal_real *L, int n, flowcal_real *x)
+{
+    int i, k;
+    for (i = 0; i < n; i++) {
+        for (k = 0; k < i; k++) {
+            x[i] -= L[i * n + k] * x[k];
+        }
+        x[i] /= L[i * n + i];
+    }
+    for (i = n - 1; i >= 0; i--) {
+        for (k = i + 1; k < n; k++) {
+            x[i] -= L[k * n + i] * x[k];
+        }
+        x[i] /= L[i * n + i];
+    }
+}

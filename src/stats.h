@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: BSD-3-Clause */
-/* stats.h - order statistics and robust scale (stats.c), and the scattered walk over
- * the samples that the subsets of LMedS and of the refinement's far steps take. */
+/* stats.h - order statistics and robust scale (stats.c), the scattered walk over the
+ * samples that the subsets of LMedS and of the refinement's far steps take, and the
+ * solve with a small Cholesky factor. */
 #ifndef FLOWCAL_STATS_H
 #define FLOWCAL_STATS_H
 
@@ -29,5 +30,9 @@ flowcal_real flowcal_robust_sigma(flowcal_real median, size_t n);
  * distances a seven-point fit has on its own sample. d is reordered, its values kept. */
 flowcal_real flowcal_band_sigma(flowcal_real *d, size_t n, flowcal_real median,
                                 flowcal_real k2, flowcal_real sigma_floor, size_t skip);
+
+/* Solves L L^T x = b in place, x = b on entry: L the n x n lower Cholesky factor,
+ * row-major (egomotion.c's 5 x 5, focal_doubt.c's 11 x 11). */
+void flowcal_chol_solve(const flowcal_real *L, int n, flowcal_real *x);
 
 #endif /* FLOWCAL_STATS_H */
