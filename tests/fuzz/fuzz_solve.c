@@ -30,6 +30,7 @@
  *   then    patches, 4 bytes each: u16 sample, field (% 4: x y u v), kind (below)
  *   then    4n flow values in the chosen encoding (x, y, u, v per sample)
  */
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -513,11 +514,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             flowcal_fusion fu;
             FUZZ_CHECK(isfinite(k->f) && k->f > 0);
             FUZZ_CHECK(isfinite(k->fdot));
-            /* deviations: finite and >= 0, FLOWCAL_REAL_MAX for "not fixed"; f fixed to
-             * better than f / 2 (else focal_undetermined) unless f is given */
+            /* deviations: finite and >= 0, FLOWCAL_REAL_MAX for "not fixed"; f fixed
+             * (the refinement's sd under f / 2, else focal_undetermined, then taken through
+             * q = 1/f^2: model.c's q_halfwidth(), finite there) unless f is given */
             FUZZ_CHECK(res->f_sigma >= 0 && res->fdot_sigma >= 0 && res->v_dir_sigma >= 0);
             FUZZ_CHECK(finite_all(res->omega_sigma, 3) && isfinite(res->v_dir_sigma));
-            FUZZ_CHECK(!(2 * res->f_sigma >= k->f));
+            FUZZ_CHECK(isfinite(res->f_sigma) &&
+                       (double)res->f_sigma <
+                           (sizeof(flowcal_real) == sizeof(float) ? (double)FLT_MAX : DBL_MAX));
             /* what a frame gives the fusion: a named status, a finite state */
             flowcal_fusion_init(&fu, 0);
             FUZZ_CHECK(is_status(flowcal_fusion_add(&fu, k->f, res->f_sigma)));
