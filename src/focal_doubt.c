@@ -36,9 +36,9 @@
  *
  * Cost: one pass over the mask (a residual, its derivative over the pair, eleven
  * coordinates' sums), seven 11 x 11 Cholesky factors (M4F: 0.24 M instructions in
- * all at n = 200); egomotion.c calls it only where the
- * jackknife's dispersion shows model error, so flow that meets the noise model does not
- * pay it.
+ * all at n = 200); egomotion.c calls it only where the jackknife's dispersion shows
+ * model error, so flow that meets the noise model seldom pays it (2 of ICOUNT's 12
+ * scenes with 25% outliers, whose residue the jackknife partly sees as such).
  */
 #include "focal_doubt.h"
 #include "distance.h"
