@@ -435,6 +435,16 @@ static int auto_choice(flowcal_ctx *cx, uint32_t it)
         full = weight_full * d2;
     }
     fixed = choose_fixed(cx, pred, &q, &refined);
+    if (fixed == 2 && refined && weight_full > 0) {
+        /* fdot = 0 taken against the zoom: the doubt is the two refinements' difference,
+         * which the first-order shift can understate many times over where the
+         * constant focal length's valley is long (an RS-corrected TUM flow: zoom
+         * 247 px, constant 1030 px, first-order shift 1.0 of their 5.7 units) */
+        const flowcal_real dr = cx->kz.f - cx->key.f;
+        if (weight_full * dr * dr > full) {
+            full = weight_full * dr * dr;
+        }
+    }
     if (fixed == 0 && weight_full > 0 &&
         q >= ZOOM_STRONG * FLOWCAL_LOG((flowcal_real)mask_count(cx))) {
         /* the models' difference as far as the constant focal length was refined */

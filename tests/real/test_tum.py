@@ -308,6 +308,20 @@ def test_default_sigma_covers(runs):
     assert len(out) <= 1, out
 
 
+def test_no_answer_half_off(runs):
+    """No ok answer of the defaults or --fixed-focal more than 50% off, but the plain
+    flow's (2, 2) (+105% at 0.5 f_sigma in both: the shutter's bias, which neither model
+    shows; NOTES-DEV, weakness 0). The RS-corrected (6, 1) with --fixed-focal answered
+    +99% until its doubt took the two refinements' difference ("Forced against the zoom")."""
+    allowed = {("plain", 2, 2)}
+    off = [(tag, r["k"], r["s"], c, o["err"]["f_rel"]) for tag in ("plain", "rs")
+           for r in runs[tag]["rows"] for c in ("default", "fixed-focal")
+           for o in [r["solves"][c]]
+           if o["status"] == "ok" and abs(o["err"]["f_rel"]) > 0.5
+           and (tag, r["k"], r["s"]) not in allowed]
+    assert not off, off
+
+
 def test_default_v_sigma_covers(runs):
     """v_dir_sigma holds the doubt between AUTO's models too (NOTES-DEV decision 56): the
     angle between the zooming and the constant-focal answers' v. Of the default's 23
