@@ -93,7 +93,8 @@ typedef enum flowcal_status {
                                           disagrees with the fused one beyond their
                                           error bars; it was not fused */
     FLOWCAL_ERR_FOCAL_UNDETERMINED = -16,/* f_sigma is half of f or more, or the
-                                          noise alone gives a quarter: the flow does
+                                          noise alone gives a quarter, or the doubt
+                                          between the models does: the flow does
                                           not fix f (too little motion or depth
                                           relief for the noise); try
                                           FLOWCAL_MODEL_KNOWN_FOCAL, or fuse frames */

@@ -136,6 +136,7 @@ typedef struct flowcal_ctx {
     flowcal_real c2_lm;       /* the Tukey refinement's c^2 */
     flowcal_real cost_lm;     /* the winning start's Tukey cost at c2_lm */
     flowcal_real averaged;    /* AUTO: f's variance from the model it did not take */
+    flowcal_real doubt;       /* AUTO: the part of f's variance that is its doubt */
 } flowcal_ctx;
 
 #endif /* FLOWCAL_INTERNAL_H */

@@ -126,12 +126,20 @@ static flowcal_real model_average(flowcal_real z2, size_t used, flowcal_real sd_
  * side and has 8 degrees of freedom of its own (test_accuracy: 3 of 200 scenes with a
  * bound under 10% of f), while this test refuses 2 more of the 20 degenerate realbench
  * flows with --fixed-focal (forward motion, a camera at rest) than 4 sd[6] alone. And
- * f beyond FLOWCAL_F_AFFINE: a refinement that ran towards an affine camera, where
- * both spreads can look small along a flat valley.
+ * 4 sd >= f for the doubt between the models alone (doubt: the variance auto_choice()
+ * added, 0 without it): it is not an estimate with degrees of freedom of its own but
+ * the distance between two answers the flow cannot choose between, and where that is
+ * a quarter of f or more the flow does not say which f it shows. realbench at seed 1:
+ * the four TUM plain answers it refuses had f_sigma 0.69-1.18 f (one +105% off, at
+ * 0.5 sd); RS-corrected TUM and Oxford unchanged; the synthetic model error lost 2
+ * of 33 answers (defaults; 4-15% off), its control 1 of 26; the bench's weak zooms
+ * (flowcal_bench --accuracy) 2-7 more of 100 per row. And f beyond FLOWCAL_F_AFFINE: a refinement that ran towards an affine
+ * camera, where both spreads can look small along a flat valley.
  */
-static int undetermined(const flowcal_key *key, const flowcal_real sd[7])
+static int undetermined(const flowcal_key *key, const flowcal_real sd[7], flowcal_real doubt)
 {
     return !(FLOWCAL_R(4) * sd[6] < key->f) || !(FLOWCAL_R(2) * sd[0] < key->f) ||
+           !(FLOWCAL_R(16) * doubt < key->f * key->f) ||
            !(key->f < FLOWCAL_F_AFFINE);
 }
 
@@ -425,7 +433,7 @@ static int auto_choice(flowcal_ctx *cx, uint32_t it)
     int fixed, pred, refined;
     /* the first-order fdot = 0 answer, where the zooming fit fixes f: the doubt's
      * second estimate of the shift and choose_fixed()'s start */
-    pred = !undetermined(&cx->key, sd) &&
+    pred = !undetermined(&cx->key, sd, 0) &&
            flowcal_fixed_focal_start(&cx->key, &cx->kz, &cx->refine_ws->fin);
     weight = model_weight(&cx->key, sd, &cx->ra, 0);
     weight_full = model_weight(&cx->key, sd, &cx->ra, 1);
@@ -471,6 +479,7 @@ static int auto_choice(flowcal_ctx *cx, uint32_t it)
     }
     spread += cx->averaged; /* 0 unless AUTO took fdot = 0 by its test */
     if (cx->st == FLOWCAL_OK && spread > 0 && sd[0] < FLOWCAL_REAL_MAX) {
+        cx->doubt = spread;
         sd[0] = (spread < FLOWCAL_REAL_MAX) ? FLOWCAL_SQRT(sd[0] * sd[0] + spread)
                                             : FLOWCAL_REAL_MAX;
     }
@@ -504,6 +513,7 @@ void flowcal_choose_model(flowcal_ctx *cx)
 {
     int against = 0;
     cx->averaged = 0;
+    cx->doubt = 0;
     if (cx->st == FLOWCAL_OK) {
         uint32_t it;
         cx->ra.iterations = 0;
@@ -516,7 +526,7 @@ void flowcal_choose_model(flowcal_ctx *cx)
         }
 #endif
     }
-    if (cx->st == FLOWCAL_OK && undetermined(&cx->key, cx->sd)) {
+    if (cx->st == FLOWCAL_OK && undetermined(&cx->key, cx->sd, cx->doubt)) {
         cx->st = FLOWCAL_ERR_FOCAL_UNDETERMINED;
     }
     if (cx->st == FLOWCAL_OK) {

@@ -103,9 +103,11 @@ RECORDED = {
 UNRECORDED = (0.5, 1.0, 180.0)
 # aggregate records: (frames ok, median |f err| over the ok frames)
 RECORDED_SUMMARY = {  # flowcal 7f34105
-    ("plain", "default"): (15, 0.199),
+    # plain default and --fixed-focal: 15 then; 14 until "Doubt at two sd" refused four
+    # answers with f_sigma 0.69-1.18 f ((1, 1), (7, 1), (2, 2) at +105%, (6, 2)): 10
+    ("plain", "default"): (12, 0.199),
     ("plain", "no-robust"): (12, 0.083),  # 14 until the gate refused (4, 1) and (2, 2)
-    ("plain", "fixed-focal"): (15, 0.167),
+    ("plain", "fixed-focal"): (12, 0.167),
     ("rs", "default"): (12, 0.072),
     ("rs", "no-robust"): (13, 0.065),
     ("rs", "fixed-focal"): (10, 0.026),  # its sigma holds AUTO's doubt between the models
@@ -309,16 +311,15 @@ def test_default_sigma_covers(runs):
 
 
 def test_no_answer_half_off(runs):
-    """No ok answer of the defaults or --fixed-focal more than 50% off, but the plain
-    flow's (2, 2) (+105% at 0.5 f_sigma in both: the shutter's bias, which neither model
-    shows; NOTES-DEV, weakness 0). The RS-corrected (6, 1) with --fixed-focal answered
-    +99% until its doubt took the two refinements' difference ("Forced against the zoom")."""
-    allowed = {("plain", 2, 2)}
+    """Issue 27: no ok answer of the defaults or --fixed-focal more than 50% off. The
+    RS-corrected (6, 1) with --fixed-focal answered +99% until its doubt took the two
+    refinements' difference ("Forced against the zoom"); the plain (2, 2), +105% at 0.5
+    f_sigma in both models, until a doubt whose 4 sd reaches f refused f ("Doubt at two
+    sd")."""
     off = [(tag, r["k"], r["s"], c, o["err"]["f_rel"]) for tag in ("plain", "rs")
            for r in runs[tag]["rows"] for c in ("default", "fixed-focal")
            for o in [r["solves"][c]]
-           if o["status"] == "ok" and abs(o["err"]["f_rel"]) > 0.5
-           and (tag, r["k"], r["s"]) not in allowed]
+           if o["status"] == "ok" and abs(o["err"]["f_rel"]) > 0.5]
     assert not off, off
 
 
@@ -341,10 +342,14 @@ def test_default_constant_focal_start(runs):
     """AUTO's constant-focal refinement starts at the zooming fit's first-order fdot = 0
     minimum (NOTES-DEV decision 54): on the plain flow (7, 1) and (6, 2) reach
     --fixed-focal's answer (-23%, -10%) instead of stopping where fdot = 0 keeps under
-    half the zoom's samples (focal_undetermined). The default answers 14 of 15 frames
-    (12 at 44255ad); bound 13."""
+    half the zoom's samples (focal_undetermined). The default answered 14 of 15 frames
+    (12 at 44255ad); since "Doubt at two sd" refuses those two (f_sigma 0.74 and 0.69 f:
+    the two models' f differ by half of f there), 10 (bound 9). The start's own check is
+    in the RS-corrected flow's answers: 9 of 15, which it does not refuse (bound 8)."""
     sm = run_tum.summary(runs["plain"], "default")["all"]
-    assert sm["ok"] >= 13, sm
+    assert sm["ok"] >= 9, sm
+    sm = run_tum.summary(runs["rs"], "default")["all"]
+    assert sm["ok"] >= 8, sm
 
 
 def test_default_no_wrong_basin(runs):
