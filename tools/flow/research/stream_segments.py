@@ -11,7 +11,8 @@ Kinect's 20 ms line delay, for the defaults and --fixed-focal; fr1/desk whole.
 Measured (2026-12-24, at bc74c67): every one of the 16 fr1/rpy segment runs fuses, within
 3.2% of the calibration at |z| <= 1.04 (segment 2, without the line delay, -3.2%); 45-75
 of the 86 evaluated frames answered per segment. fr1/desk: +1.3% (z 0.21) with the line
-delay, +10.3% (z 2.15) without.
+delay, +10.3% (z 2.15) without (+10.4%, z 2.26, at fddfca1, whose segments move by 0.1%
+at most).
 """
 
 import argparse
