@@ -442,6 +442,11 @@ done
 grep -q '^float 4 0$' "$am/cfg/real_float.txt" || { echo "FAIL: no float"; exit 1; }
 grep -q "^double 8 [1-9]" "$am/cfg/use_lapacke.txt" || { echo "FAIL: no LAPACKE"; exit 1; }
 
+# FOOTPRINT.md's claim about a user's firmware build: the top-level project with the M4F
+# toolchain file and MinSizeRel builds the objects it measures, byte for byte.
+section "MinSizeRel = FOOTPRINT.md (tools/ci/minsizerel.sh)"
+FLOWCAL_MSR_BUILD="$out/msr" sh "$root/tools/ci/minsizerel.sh"
+
 # The Python package (tools/python) as users get it: an sdist, a wheel built from the
 # sdist alone, the wheel installed into a fresh venv with its test and video extras, its
 # pytest suite and mypy --strict there (test.sh). The tools that call it run in the same

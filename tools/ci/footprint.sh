@@ -275,7 +275,9 @@ echo
 echo "A user's build takes the same flags: the top-level project configured with"
 echo "\`--toolchain ports/cortex-m/toolchain-cortex-m4f.cmake -DCMAKE_BUILD_TYPE=MinSizeRel\`"
 echo "(the toolchain file's real type is float, the FPU's) builds m4f-Os's objects, byte"
-echo "for byte; with \`-DFLOWCAL_CONFIG_FILE=\$PWD/configs/flowcal_NAME.h\`, m4f-Os+NAME's."
+echo "for byte; with \`-DFLOWCAL_CONFIG_FILE=\$PWD/configs/flowcal_NAME.h\`, m4f-Os+NAME's"
+echo "(\`tools/ci/minsizerel.sh\` checks both, the full and the egomotion configuration, in"
+echo "\`tools/check.sh\`)."
 echo
 
 rm -f "$base.summary"
