@@ -331,7 +331,7 @@ size_t flowcal_workspace_size(size_t n, const flowcal_options *opt);
  * for the stages' shared context; all kept here rather than on the stack) and what
  * the eigen-solver backend takes (FLOWCAL_EIGEN_WORKSPACE, flowcal_config.h: 0 for
  * Jacobi, about 4 KB for LAPACKE). */
-#define FLOWCAL_WORKSPACE_SCRATCH_REALS 1234u
+#define FLOWCAL_WORKSPACE_SCRATCH_REALS 1235u
 #define FLOWCAL_WORKSPACE_STATE_WORDS 36u
 #define FLOWCAL_WORKSPACE_FIXED                                                       \
     (256u + FLOWCAL_WORKSPACE_SCRATCH_REALS * sizeof(flowcal_real) +                 \
