@@ -63,6 +63,14 @@ flowcal_status flowcal_normalize_fit(const flowcal_flow *flow, size_t n,
     return FLOWCAL_OK;
 }
 
+#if defined(__OPTIMIZE_SIZE__)
+void flowcal_normalize_point(const flowcal_norm *T, const flowcal_flow *in, flowcal_real m[2],
+                             flowcal_real md[2])
+{
+    flowcal_normalize_point_inline(T, in, m, md);
+}
+#endif
+
 void flowcal_normalize_matrix(const flowcal_norm *T, flowcal_real H[9])
 {
     H[0] = T->s;
