@@ -421,6 +421,9 @@ int flowcal_chol7(const flowcal_real H[FLOWCAL_NP * FLOWCAL_NP],
 void flowcal_chol7_solve(const flowcal_real L[FLOWCAL_NP * FLOWCAL_NP],
                          flowcal_real x[FLOWCAL_NP])
 {
+#if defined(__OPTIMIZE_SIZE__)
+    flowcal_chol_solve(L, FLOWCAL_NP, x); /* the same loops, one copy */
+#else
     int i, k;
     for (i = 0; i < FLOWCAL_NP; i++) {
         for (k = 0; k < i; k++) {
@@ -434,6 +437,7 @@ void flowcal_chol7_solve(const flowcal_real L[FLOWCAL_NP * FLOWCAL_NP],
         }
         x[i] /= L[i * FLOWCAL_NP + i];
     }
+#endif
 }
 
 /* The coordinates of direction(); w: the epipole and its tangents. */
