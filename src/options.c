@@ -61,27 +61,55 @@ void flowcal_options_init(flowcal_options *opt)
     opt->gyro_sigma = 0;
 }
 
+/* Offsets of the reals to check for NaN and infinity: the options' and a sample's. */
+#define OPT_AT(m) ((uint8_t)offsetof(flowcal_options, m))
+#define FLOW_AT(m) ((uint8_t)offsetof(flowcal_flow, m))
+typedef char flowcal_options_offsets_fit[(sizeof(flowcal_options) <= 255u) ? 1 : -1];
+static const uint8_t option_reals[14] = {
+    OPT_AT(cx), OPT_AT(cy), OPT_AT(noise_ratio), OPT_AT(tolerance), OPT_AT(degeneracy_tol),
+    OPT_AT(outlier_fraction), OPT_AT(confidence), OPT_AT(inlier_k), OPT_AT(focal),
+    OPT_AT(line_delay), OPT_AT(gyro), (uint8_t)(OPT_AT(gyro) + sizeof(flowcal_real)),
+    (uint8_t)(OPT_AT(gyro) + 2u * sizeof(flowcal_real)), OPT_AT(gyro_sigma)};
+static const uint8_t flow_reals[4] = {FLOW_AT(x), FLOW_AT(y), FLOW_AT(u), FLOW_AT(v)};
+/* The options' switches, each 0 or 1. */
+static const uint8_t option_flags[4] = {OPT_AT(robust), OPT_AT(adaptive), OPT_AT(reclassify),
+                                        OPT_AT(refine)};
+
+/* 1 when the count reals at base + at[k] are all finite. */
+static int all_finite(const void *base, const uint8_t *at, int count)
+{
+    int k;
+    for (k = 0; k < count; k++) {
+        const flowcal_real *x =
+            (const flowcal_real *)(const void *)((const unsigned char *)base + at[k]);
+        if (!FLOWCAL_ISFINITE(*x)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static flowcal_status check_options(const flowcal_options *o)
 {
-    if (!FLOWCAL_ISFINITE(o->cx) || !FLOWCAL_ISFINITE(o->cy) ||
-        !FLOWCAL_ISFINITE(o->noise_ratio) || !FLOWCAL_ISFINITE(o->tolerance) ||
-        !FLOWCAL_ISFINITE(o->degeneracy_tol) || !FLOWCAL_ISFINITE(o->outlier_fraction) ||
-        !FLOWCAL_ISFINITE(o->confidence) || !FLOWCAL_ISFINITE(o->inlier_k) ||
-        !FLOWCAL_ISFINITE(o->focal) || !FLOWCAL_ISFINITE(o->line_delay) ||
-        !FLOWCAL_ISFINITE(o->gyro[0]) || !FLOWCAL_ISFINITE(o->gyro[1]) ||
-        !FLOWCAL_ISFINITE(o->gyro[2]) || !FLOWCAL_ISFINITE(o->gyro_sigma)) {
+    int k;
+    if (!all_finite(o, option_reals, 14)) {
         return FLOWCAL_ERR_NONFINITE;
+    }
+    for (k = 0; k < 4; k++) {
+        int v;
+        memcpy(&v, (const unsigned char *)o + option_flags[k], sizeof v);
+        if (v != 0 && v != 1) {
+            return FLOWCAL_ERR_BAD_ARG;
+        }
     }
     if ((unsigned)o->estimator > (unsigned)FLOWCAL_EST_IRLS_PAPER ||
         !(o->noise_ratio > 0) || o->max_iterations < 1u || o->max_iterations > 1000u ||
         !(o->tolerance > 0) || !(o->degeneracy_tol > 0 && o->degeneracy_tol < 1) ||
-        (o->robust != 0 && o->robust != 1) || !(o->outlier_fraction >= 0) ||
+        !(o->outlier_fraction >= 0) ||
         !(o->outlier_fraction <= FLOWCAL_R(0.9)) || !(o->confidence >= FLOWCAL_R(0.5)) ||
         !(o->confidence <= FLOWCAL_R(0.9999)) || o->max_samples < 1u ||
-        o->max_samples > 100000u || !(o->inlier_k > 0) || (o->adaptive != 0 &&
-        o->adaptive != 1) || (o->reclassify != 0 && o->reclassify != 1) ||
+        o->max_samples > 100000u || !(o->inlier_k > 0) ||
         (unsigned)o->model > (unsigned)FLOWCAL_MODEL_AUTO ||
-        (o->refine != 0 && o->refine != 1) ||
         (o->model != FLOWCAL_MODEL_FREE && o->model != FLOWCAL_MODEL_AUTO && o->refine == 0) ||
         (o->model == FLOWCAL_MODEL_KNOWN_FOCAL && !(o->focal > 0)) ||
         !(o->gyro_sigma >= 0) ||
@@ -129,8 +157,7 @@ flowcal_status flowcal_check_inputs(const flowcal_flow *flow, size_t n,
         st = FLOWCAL_ERR_WORKSPACE;
     }
     for (i = 0; st == FLOWCAL_OK && i < n; i++) {
-        if (!FLOWCAL_ISFINITE(flow[i].x) || !FLOWCAL_ISFINITE(flow[i].y) ||
-            !FLOWCAL_ISFINITE(flow[i].u) || !FLOWCAL_ISFINITE(flow[i].v)) {
+        if (!all_finite(&flow[i], flow_reals, 4)) {
             st = FLOWCAL_ERR_NONFINITE;
         }
     }
