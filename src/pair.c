@@ -5,31 +5,30 @@
  */
 #include "pair.h"
 
+/* The entries of the 9-vector that carry a factor sqrt 2 (the off-diagonal ones), bit i
+ * for entry i: c12, c13, c23 and w. */
+#define CW_OFF_DIAGONAL 0x1D6u
+
 void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9])
 {
-    e[0] = cw->c[0];
-    e[1] = FLOWCAL_SQRT2 * cw->c[1];
-    e[2] = FLOWCAL_SQRT2 * cw->c[2];
-    e[3] = cw->c[3];
-    e[4] = FLOWCAL_SQRT2 * cw->c[4];
-    e[5] = cw->c[5];
-    e[6] = FLOWCAL_SQRT2 * cw->w[0];
-    e[7] = FLOWCAL_SQRT2 * cw->w[1];
-    e[8] = FLOWCAL_SQRT2 * cw->w[2];
+    int i;
+    for (i = 0; i < 9; i++) {
+        const flowcal_real x = (i < 6) ? cw->c[i] : cw->w[i - 6];
+        e[i] = ((CW_OFF_DIAGONAL >> i) & 1u) ? FLOWCAL_SQRT2 * x : x;
+    }
 }
 
 void flowcal_cw_from_vec(const flowcal_real e[9], flowcal_cw *cw)
 {
-    const flowcal_real h = FLOWCAL_RSQRT2;
-    cw->c[0] = e[0];
-    cw->c[1] = h * e[1];
-    cw->c[2] = h * e[2];
-    cw->c[3] = e[3];
-    cw->c[4] = h * e[4];
-    cw->c[5] = e[5];
-    cw->w[0] = h * e[6];
-    cw->w[1] = h * e[7];
-    cw->w[2] = h * e[8];
+    int i;
+    for (i = 0; i < 9; i++) {
+        const flowcal_real x = ((CW_OFF_DIAGONAL >> i) & 1u) ? FLOWCAL_RSQRT2 * e[i] : e[i];
+        if (i < 6) {
+            cw->c[i] = x;
+        } else {
+            cw->w[i - 6] = x;
+        }
+    }
 }
 
 int flowcal_cw_normalize(flowcal_cw *cw)
