@@ -111,8 +111,8 @@ static size_t count_marked(const uint8_t *mask, size_t n)
 }
 
 /* A standard deviation in the calibration frame divided by its unit, keeping the
- * "not determined" marker. */
-static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
+ * "not determined" marker. Not inlined: report() would hold six copies. */
+FLOWCAL_NOINLINE static flowcal_real scale_sd(flowcal_real sd, flowcal_real unit)
 {
     return (sd >= FLOWCAL_REAL_MAX) ? FLOWCAL_REAL_MAX : sd / unit;
 }
