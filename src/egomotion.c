@@ -285,6 +285,21 @@ static int chol5(const flowcal_real H[FLOWCAL_NQ * FLOWCAL_NQ], flowcal_real lam
     return 1;
 }
 
+/* The Gauss-Newton step -(H + lambda diag(H))^-1 g of the sums' totals into ws->x; 0
+ * when chol5() finds that matrix not positive definite. */
+static int newton_step(const flowcal_ego_sums *at, flowcal_real lambda, flowcal_ego_ws *ws)
+{
+    int a;
+    if (!chol5(at->H, lambda, ws->L)) {
+        return 0;
+    }
+    for (a = 0; a < FLOWCAL_NQ; a++) {
+        ws->x[a] = -at->g[a];
+    }
+    flowcal_chol_solve(ws->L, FLOWCAL_NQ, ws->x);
+    return 1;
+}
+
 /* k moved by the step x (ws->t1, t2: the tangents at k). */
 static void motion_step(const flowcal_key *k, const flowcal_real x[FLOWCAL_NQ],
                  const flowcal_ego_ws *ws, flowcal_key *out)
@@ -333,13 +348,9 @@ FLOWCAL_NOINLINE static flowcal_status motion_refine(flowcal_ctx *cx, flowcal_re
         const flowcal_ego_sums *at = &ws->u.sums[*cur];
         flowcal_key *trial = &ws->trial;
         flowcal_real drop;
-        int tries, accepted = 0, a;
+        int tries, accepted = 0;
         for (tries = 0; tries < 12 && !accepted; tries++) {
-            if (chol5(at->H, lambda, ws->L)) {
-                for (a = 0; a < FLOWCAL_NQ; a++) {
-                    x[a] = -at->g[a];
-                }
-                flowcal_chol_solve(ws->L, FLOWCAL_NQ, x);
+            if (newton_step(at, lambda, ws)) {
                 if (!(-(at->g[0] * x[0] + at->g[1] * x[1] + at->g[2] * x[2] +
                         at->g[3] * x[3] + at->g[4] * x[4]) *
                           (flowcal_real)used >
@@ -571,13 +582,8 @@ FLOWCAL_NOINLINE static flowcal_status gyro_step(flowcal_ctx *cx, flowcal_real c
         return FLOWCAL_ERR_TOO_FEW_INLIERS;
     }
     ws->used = (flowcal_real)used;
-    if (chol5(at->H, FLOWCAL_R(0), ws->L)) {
+    if (newton_step(at, FLOWCAL_R(0), ws)) {
         flowcal_real c1;
-        int a;
-        for (a = 0; a < FLOWCAL_NQ; a++) {
-            x[a] = -at->g[a];
-        }
-        flowcal_chol_solve(ws->L, FLOWCAL_NQ, x);
         motion_step(key, x, ws, &ws->next);
         motion_distances(cx, &ws->next, 0, ws);
         c1 = scratch_cost(cx, c2, &ws->next, ws);
@@ -597,25 +603,17 @@ static flowcal_status gyro_key(const flowcal_ctx *cx, const flowcal_cw *cal, flo
                                flowcal_ego_ws *ws)
 {
     const flowcal_options *opt = cx->opt;
-    flowcal_real nv;
     int i;
     key->f = opt->focal * cx->T.s;
     key->fdot = 0;
     ws->gyro[0] = -opt->gyro[0] * cx->T.tau;
     ws->gyro[1] = -opt->gyro[1] * cx->T.tau;
     ws->gyro[2] = opt->gyro[2] * cx->T.tau;
-    key->v[0] = -cal->w[0] / key->f;
-    key->v[1] = -cal->w[1] / key->f;
-    key->v[2] = cal->w[2];
-    nv = FLOWCAL_SQRT(key->v[0] * key->v[0] + key->v[1] * key->v[1] + key->v[2] * key->v[2]);
-    if (!(nv > 0) || !FLOWCAL_ISFINITE(nv)) {
-        return FLOWCAL_ERR_NO_TRANSLATION;
-    }
     for (i = 0; i < 3; i++) {
         key->omega[i] = ws->gyro[i];
-        key->v[i] /= (key->v[2] < 0) ? -nv : nv; /* v3 >= 0 until the depths decide */
     }
-    return FLOWCAL_OK;
+    /* v3 >= 0 until the depths decide */
+    return flowcal_v_of_pair(cal, key->f, 1, key->v) ? FLOWCAL_OK : FLOWCAL_ERR_NO_TRANSLATION;
 }
 
 void flowcal_egomotion(flowcal_ctx *cx, const flowcal_cw *fit, flowcal_real lm_sigma)

@@ -196,6 +196,24 @@ static int omega_for_v(const flowcal_ctx *cx, const uint8_t *use, const flowcal_
     return flowcal_solve3(ws->N, ws->b, k->omega);
 }
 
+int flowcal_v_of_pair(const flowcal_cw *cw, flowcal_real f, int up, flowcal_real v[3])
+{
+    flowcal_real nv;
+    int i;
+    v[0] = -cw->w[0] / f;
+    v[1] = -cw->w[1] / f;
+    v[2] = cw->w[2];
+    nv = FLOWCAL_SQRT(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (!(nv > 0) || !FLOWCAL_ISFINITE(nv)) {
+        return 0;
+    }
+    nv = (up && v[2] < 0) ? -nv : nv;
+    for (i = 0; i < 3; i++) {
+        v[i] /= nv;
+    }
+    return 1;
+}
+
 flowcal_status flowcal_essential_motion(const flowcal_ctx *cx, const flowcal_cw *cw,
                                         const uint8_t *use, flowcal_real f,
                                         flowcal_key *key, flowcal_motion_ws *ws)
@@ -203,7 +221,6 @@ flowcal_status flowcal_essential_motion(const flowcal_ctx *cx, const flowcal_cw 
     const flowcal_real tol = cx->opt->degeneracy_tol;
     flowcal_key *k = &ws->k;
     flowcal_cw *pn = &ws->pn;
-    flowcal_real nv;
     int i;
     *pn = *cw;
     /* ||W||^2 = 2|w|^2 of the normalised pair is 0 for v = 0 (eq. 11), as in §5 */
@@ -214,17 +231,7 @@ flowcal_status flowcal_essential_motion(const flowcal_ctx *cx, const flowcal_cw 
     }
     k->f = f;
     k->fdot = 0;
-    k->v[0] = -pn->w[0] / f;
-    k->v[1] = -pn->w[1] / f;
-    k->v[2] = pn->w[2];
-    nv = FLOWCAL_SQRT(k->v[0] * k->v[0] + k->v[1] * k->v[1] + k->v[2] * k->v[2]);
-    if (!(nv > 0) || !FLOWCAL_ISFINITE(nv)) {
-        return FLOWCAL_ERR_NO_TRANSLATION;
-    }
-    for (i = 0; i < 3; i++) {
-        k->v[i] /= nv;
-    }
-    if (!omega_for_v(cx, use, cw, ws)) {
+    if (!flowcal_v_of_pair(pn, f, 0, k->v) || !omega_for_v(cx, use, cw, ws)) {
         return FLOWCAL_ERR_NO_TRANSLATION;
     }
     if (k->v[2] < 0) {

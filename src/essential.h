@@ -49,6 +49,10 @@ flowcal_status flowcal_essential_motion(const flowcal_ctx *cx, const flowcal_cw 
                                         const uint8_t *use, flowcal_real f,
                                         flowcal_key *key, flowcal_motion_ws *ws);
 
+/* The unit v of a pair's w for the focal length f (W = A^T hat(v) A, eq. 11: w = (-f v1,
+ * -f v2, v3)) into v, with v3 >= 0 when `up` is set; 0 when w gives no direction. */
+int flowcal_v_of_pair(const flowcal_cw *cw, flowcal_real f, int up, flowcal_real v[3]);
+
 /* x = N^-1 y for a symmetric 3 x 3 N, by Cramer's rule; 0 when N is singular to
  * rounding (its determinant under 64 eps of its largest entry cubed). */
 int flowcal_solve3(const flowcal_real N[9], const flowcal_real y[3], flowcal_real x[3]);
