@@ -4,6 +4,9 @@
  * flowcal.h gives them, the workspace it needs, the checks of all of them; and the
  * names of the status codes.
  */
+#include <stddef.h>
+#include <string.h>
+
 #include "options.h"
 #include "calibrate.h"
 

@@ -32,6 +32,8 @@
  * 4-6 are egomotion.c's, whose header lists their cost.
  * flowcal_solve() at the end is the driver; no stage is inlined into it, so that only
  * one stage's frame is on the stack at a time. */
+#include <string.h>
+
 #include "calibrate.h"
 #include "egomotion.h"
 #include "irls.h"
@@ -132,13 +134,14 @@ static solve_ws *carve(const flowcal_flow *flow, size_t n, const flowcal_options
     flowcal_ctx *cx = &w->cx;
     solve_scratch *ws = (solve_scratch *)(void *)(w + 1);
     static const flowcal_norm identity = {0, 0, 1, 1};
-    size_t i;
+    /* every count, flag and real 0 (0.0 is all bits zero in IEEE 754) */
+    memset(w, 0, sizeof *w);
     if (opt_in != NULL) {
         w->opt = *opt_in;
     } else {
         flowcal_options_init(&w->opt);
     }
-    cx->auto_model = 0; /* without self-calibration the checks let only a known f in */
+    /* without self-calibration the checks let only a known f in: auto_model 0 */
 #if FLOWCAL_WITH_SELF_CALIBRATION
     cx->auto_model = flowcal_model_plan(&w->opt);
 #endif
@@ -149,23 +152,11 @@ static solve_ws *carve(const flowcal_flow *flow, size_t n, const flowcal_options
     cx->refine_ws = &ws->refine;
     cx->ego_ws = &ws->ego;
     cx->scratch = (flowcal_real *)(void *)(ws + 1);
-    for (i = 0; i < 7; i++) {
-        cx->sd[i] = 0;
-    }
     cx->mask = (uint8_t *)(void *)(cx->scratch + n);
     cx->flow = flow;
     cx->n = n;
     cx->opt = &w->opt;
     cx->st = FLOWCAL_OK;
-    cx->ks2 = 0;
-    cx->c2_lm = 0;
-    cx->cost_lm = 0;
-    w->lm.samples = 0;
-    w->lm.sigma = 0;
-    w->iterations = 0;
-    cx->refine_it = 0;
-    w->mask_set = w->refined = w->robust_ok = 0;
-    cx->used_lm = 0;
     return w;
 }
 
