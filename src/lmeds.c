@@ -199,6 +199,20 @@ static flowcal_real score(const flowcal_ctx *restrict cx, const flowcal_cw *rest
     return flowcal_select(d, count, half);
 }
 
+/* flowcal_band_sigma() of count distances at the search's best, with the sample's own
+ * zero distances left out while the best is a raw minimal fit; from a copy in
+ * ws->band when d is not NULL (the band's sigma reorders what it reads). */
+static flowcal_real search_sigma(const lmeds_search *sr, const flowcal_real *d,
+                                 flowcal_real *band, size_t count, flowcal_real k2,
+                                 flowcal_real floor)
+{
+    size_t k;
+    for (k = 0; d != NULL && k < count; k++) {
+        band[k] = d[k];
+    }
+    return flowcal_band_sigma(band, count, sr->best, k2, floor, sr->raw ? (size_t)sr->p : 0u);
+}
+
 /*
  * Local optimisation of a new best fit (LO-RANSAC, Chum, Matas and Kittler 2003): a
  * seven-point fit to noisy flow is rough (its median distance can be ten times the
@@ -307,16 +321,8 @@ static void local_opt(const flowcal_ctx *cx, lmeds_search *sr, int rounds, flowc
         uint32_t nb = 0;
         int improved = 0;
         distances(cx, best, sr->count, sr->step, sr->scratch);
-        {
-            /* the band's sigma reorders its distances: from a copy, so that the
-             * scratch keeps the walk's order for the band below */
-            flowcal_real *band = cx->lmeds_ws->band;
-            for (k = 0; k < sr->count; k++) {
-                band[k] = sr->scratch[k];
-            }
-            sg = flowcal_band_sigma(band, sr->count, sr->best, k2, sigma_floor,
-                                    sr->raw ? (size_t)sr->p : 0u);
-        }
+        /* from a copy, so that the scratch keeps the walk's order for the band below */
+        sg = search_sigma(sr, sr->scratch, cx->lmeds_ws->band, sr->count, k2, sigma_floor);
         thr2 = k2 * sg * sg;
         {
             /* the walk in locals within each loop (the byte stores into mask could
@@ -462,8 +468,7 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
         }
         if (pending && s + 1u >= m_min) {
             /* Sample count for the outlier share the best fit implies. */
-            flowcal_real sg = flowcal_band_sigma(ws->band, sr.count, sr.best, k2, sigma_floor,
-                                                 sr.raw ? (size_t)sr.p : 0u),
+            flowcal_real sg = search_sigma(&sr, NULL, ws->band, sr.count, k2, sigma_floor),
                          eps;
             uint32_t ma;
             eps = FLOWCAL_R(1) -
@@ -489,14 +494,9 @@ flowcal_status flowcal_lmeds(const flowcal_ctx *cx, flowcal_real *scratch, uint8
     distances(cx, &out->cw, n, 1u, scratch);
     if (n <= LMEDS_SUB) {
         /* from a copy, as in local_opt(): the scratch keeps the order for the mask */
-        for (i = 0; i < n; i++) {
-            ws->band[i] = scratch[i];
-        }
-        out->sigma = flowcal_band_sigma(ws->band, n, sr.best, k2, sigma_floor,
-                                        sr.raw ? (size_t)sr.p : 0u);
+        out->sigma = search_sigma(&sr, scratch, ws->band, n, k2, sigma_floor);
     } else {
-        out->sigma = flowcal_band_sigma(scratch, n, sr.best, k2, sigma_floor,
-                                        sr.raw ? (size_t)sr.p : 0u);
+        out->sigma = search_sigma(&sr, NULL, scratch, n, k2, sigma_floor);
         distances(cx, &out->cw, n, 1u, scratch);
     }
     thr2 = k2 * out->sigma * out->sigma;
