@@ -66,15 +66,16 @@ static void derivative(const flowcal_key *k, flowcal_ego_ws *ws)
     v_tangents(k->v, ws->t1, ws->t2);
     d->omega[0] = 0, d->omega[1] = 0, d->omega[2] = 0;
     flowcal_key_to_cw(d, base);
+    /* d: k with omega = e_j (j < 3), then k with v = t1, t2 */
     for (j = 0; j < FLOWCAL_NQ; j++) {
         flowcal_real *col = &ws->D[(size_t)9 * (size_t)j];
-        *d = *k;
-        if (j < 3) {
-            d->omega[0] = 0, d->omega[1] = 0, d->omega[2] = 0;
-            d->omega[j] = 1;
-        } else {
-            const flowcal_real *t = (j == 3) ? ws->t1 : ws->t2;
-            d->v[0] = t[0], d->v[1] = t[1], d->v[2] = t[2];
+        for (i = 0; i < 3; i++) {
+            if (j < 3) {
+                d->omega[i] = (i == j) ? FLOWCAL_R(1) : FLOWCAL_R(0);
+            } else {
+                d->omega[i] = k->omega[i];
+                d->v[i] = ((j == 3) ? ws->t1 : ws->t2)[i];
+            }
         }
         flowcal_key_to_cw(d, p);
         for (i = 0; i < 6; i++) {
