@@ -78,8 +78,7 @@ static const uint8_t flow_reals[4] = {FLOW_AT(x), FLOW_AT(y), FLOW_AT(u), FLOW_A
 static const uint8_t option_flags[4] = {OPT_AT(robust), OPT_AT(adaptive), OPT_AT(reclassify),
                                         OPT_AT(refine)};
 
-/* 1 when the count reals at base + at[k] are all finite. */
-static int all_finite(const void *base, const uint8_t *at, int count)
+int flowcal_finite_at(const void *base, const uint8_t *at, int count)
 {
     int k;
     for (k = 0; k < count; k++) {
@@ -95,7 +94,7 @@ static int all_finite(const void *base, const uint8_t *at, int count)
 static flowcal_status check_options(const flowcal_options *o)
 {
     int k;
-    if (!all_finite(o, option_reals, 14)) {
+    if (!flowcal_finite_at(o, option_reals, 14)) {
         return FLOWCAL_ERR_NONFINITE;
     }
     for (k = 0; k < 4; k++) {
@@ -129,6 +128,17 @@ static flowcal_status check_options(const flowcal_options *o)
     return FLOWCAL_OK;
 }
 
+int flowcal_flow_finite(const flowcal_flow *flow, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (!flowcal_finite_at(&flow[i], flow_reals, 4)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 size_t flowcal_workspace_size(size_t n, const flowcal_options *opt)
 {
     /* n distances, an n-byte mask and the eigen-solver's arrays (in
@@ -148,7 +158,7 @@ flowcal_status flowcal_check_inputs(const flowcal_flow *flow, size_t n,
                                     size_t work_size)
 {
     flowcal_status st = (opt_in != NULL) ? check_options(opt_in) : FLOWCAL_OK;
-    size_t need, i;
+    size_t need;
     if (st == FLOWCAL_OK && n < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_POINTS;
     }
@@ -159,10 +169,8 @@ flowcal_status flowcal_check_inputs(const flowcal_flow *flow, size_t n,
     if (st == FLOWCAL_OK && (work == NULL || need == 0 || work_size < need)) {
         st = FLOWCAL_ERR_WORKSPACE;
     }
-    for (i = 0; st == FLOWCAL_OK && i < n; i++) {
-        if (!all_finite(&flow[i], flow_reals, 4)) {
-            st = FLOWCAL_ERR_NONFINITE;
-        }
+    if (st == FLOWCAL_OK && !flowcal_flow_finite(flow, n)) {
+        st = FLOWCAL_ERR_NONFINITE;
     }
     return st;
 }

@@ -16,6 +16,12 @@ flowcal_status flowcal_check_inputs(const flowcal_flow *flow, size_t n,
                                     const flowcal_options *opt_in, const void *work,
                                     size_t work_size);
 
+/* 1 when the count reals at base + at[k] are all finite (FLOWCAL_ISFINITE). */
+int flowcal_finite_at(const void *base, const uint8_t *at, int count);
+
+/* 1 when every x, y, u, v of the n samples is finite. */
+int flowcal_flow_finite(const flowcal_flow *flow, size_t n);
+
 /* What a failed check leaves in the result: FLOWCAL_ERR_BAD_ARG, n, the model asked
  * for, and zero for every count and standard deviation. */
 void flowcal_result_reset(flowcal_result *result, size_t n, flowcal_model model);

@@ -4,8 +4,20 @@
  * is three linear equations in the depth x3 and its rate, solved per sample in least
  * squares; the sign of v is the one that puts the scene in front of the camera.
  */
+#include <stddef.h>
+
 #include "reconstruct.h"
 #include "calibrate.h"
+#include "options.h"
+
+/* Offsets of the calibration's reals, for the check that they are finite. */
+#define CALIB_AT(m) ((uint8_t)offsetof(flowcal_calibration, m))
+static const uint8_t calib_reals[8] = {
+    CALIB_AT(f), CALIB_AT(fdot), CALIB_AT(omega),
+    (uint8_t)(CALIB_AT(omega) + sizeof(flowcal_real)),
+    (uint8_t)(CALIB_AT(omega) + 2u * sizeof(flowcal_real)), CALIB_AT(v_dir),
+    (uint8_t)(CALIB_AT(v_dir) + sizeof(flowcal_real)),
+    (uint8_t)(CALIB_AT(v_dir) + 2u * sizeof(flowcal_real))};
 
 static void cross(const flowcal_real a[3], const flowcal_real b[3], flowcal_real out[3])
 {
@@ -93,29 +105,17 @@ flowcal_status flowcal_reconstruct(const flowcal_flow *flow, size_t n,
                                    flowcal_real *depth, flowcal_real *points)
 {
     depth_frame fr;
-    flowcal_real sign = 1, f, fdot;
+    flowcal_real sign = 1, f;
     size_t i, pos = 0, neg = 0;
     if (flow == NULL || calib == NULL) {
         return FLOWCAL_ERR_BAD_ARG;
     }
     f = calib->f;
-    fdot = calib->fdot;
-    if (!FLOWCAL_ISFINITE(f) || !FLOWCAL_ISFINITE(fdot) || !FLOWCAL_ISFINITE(cx) ||
-        !FLOWCAL_ISFINITE(cy)) {
+    /* every sample gets a depth, used or not: a NaN one would get NaN (under
+     * -ffinite-math-only the !(cc > ...) guard of depth_of() no longer catches it) */
+    if (!flowcal_finite_at(calib, calib_reals, 8) || !FLOWCAL_ISFINITE(cx) ||
+        !FLOWCAL_ISFINITE(cy) || !flowcal_flow_finite(flow, n)) {
         return FLOWCAL_ERR_NONFINITE;
-    }
-    for (i = 0; i < 3; i++) {
-        if (!FLOWCAL_ISFINITE(calib->omega[i]) || !FLOWCAL_ISFINITE(calib->v_dir[i])) {
-            return FLOWCAL_ERR_NONFINITE;
-        }
-    }
-    for (i = 0; i < n; i++) {
-        /* every sample gets a depth, used or not: a NaN one would get NaN (under
-         * -ffinite-math-only the !(cc > ...) guard of depth_of() no longer catches it) */
-        if (!FLOWCAL_ISFINITE(flow[i].x) || !FLOWCAL_ISFINITE(flow[i].y) ||
-            !FLOWCAL_ISFINITE(flow[i].u) || !FLOWCAL_ISFINITE(flow[i].v)) {
-            return FLOWCAL_ERR_NONFINITE;
-        }
     }
     if (!(f > 0)) {
         return FLOWCAL_ERR_BAD_ARG;
