@@ -182,8 +182,9 @@ static void motion_cells(flowcal_ego_sums *sums, int total)
 
 /* The gyro's omega as a Gaussian prior (ws->prior 0: none), in the data's units
  * (sigma^2 / gyro_sigma^2: the cost is the data's log-likelihood times sigma^2): its
- * cost at k, and its terms added to the totals of sums (may be NULL). */
-static flowcal_real motion_prior(const flowcal_key *k, flowcal_ego_sums *sums,
+ * cost at k, and its terms added to the totals of sums (may be NULL). Not inlined: its
+ * two callers would each hold a copy. */
+FLOWCAL_NOINLINE static flowcal_real motion_prior(const flowcal_key *k, flowcal_ego_sums *sums,
                           const flowcal_ego_ws *ws)
 {
     flowcal_real cost = 0;
