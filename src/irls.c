@@ -10,6 +10,7 @@
 #include "normal_matrix.h"
 #include "normalize.h"
 #include "pair.h"
+#include "stats.h"
 
 #if FLOWCAL_WITH_SELF_CALIBRATION /* J1 and IRLS by eigen-solve (flowcal_config.h) */
 /*
@@ -169,6 +170,9 @@ FLOWCAL_NOINLINE static int inverse_iteration(const flowcal_real M[81], flowcal_
     }
     for (it = 0; it < steps; it++) {
         flowcal_real norm2 = 0, inv;
+#if defined(__OPTIMIZE_SIZE__)
+        flowcal_chol_solve(L, 9, e); /* the same loops, one copy */
+#else
         for (i = 0; i < 9; i++) { /* L y = e */
             for (k = 0; k < i; k++) {
                 e[i] -= L[i * 9 + k] * e[k];
@@ -181,6 +185,7 @@ FLOWCAL_NOINLINE static int inverse_iteration(const flowcal_real M[81], flowcal_
             }
             e[i] /= L[i * 9 + i];
         }
+#endif
         for (i = 0; i < 9; i++) {
             norm2 += e[i] * e[i];
         }
