@@ -64,16 +64,14 @@ void flowcal_options_init(flowcal_options *opt)
     opt->gyro_sigma = 0;
 }
 
-/* Offsets of the reals to check for NaN and infinity: the options' and a sample's. */
+/* Offsets of the options' reals, to check for NaN and infinity. */
 #define OPT_AT(m) ((uint8_t)offsetof(flowcal_options, m))
-#define FLOW_AT(m) ((uint8_t)offsetof(flowcal_flow, m))
 typedef char flowcal_options_offsets_fit[(sizeof(flowcal_options) <= 255u) ? 1 : -1];
 static const uint8_t option_reals[14] = {
     OPT_AT(cx), OPT_AT(cy), OPT_AT(noise_ratio), OPT_AT(tolerance), OPT_AT(degeneracy_tol),
     OPT_AT(outlier_fraction), OPT_AT(confidence), OPT_AT(inlier_k), OPT_AT(focal),
     OPT_AT(line_delay), OPT_AT(gyro), (uint8_t)(OPT_AT(gyro) + sizeof(flowcal_real)),
     (uint8_t)(OPT_AT(gyro) + 2u * sizeof(flowcal_real)), OPT_AT(gyro_sigma)};
-static const uint8_t flow_reals[4] = {FLOW_AT(x), FLOW_AT(y), FLOW_AT(u), FLOW_AT(v)};
 /* The options' switches, each 0 or 1. */
 static const uint8_t option_flags[4] = {OPT_AT(robust), OPT_AT(adaptive), OPT_AT(reclassify),
                                         OPT_AT(refine)};
@@ -132,7 +130,8 @@ int flowcal_flow_finite(const flowcal_flow *flow, size_t n)
 {
     size_t i;
     for (i = 0; i < n; i++) {
-        if (!flowcal_finite_at(&flow[i], flow_reals, 4)) {
+        if (!FLOWCAL_ISFINITE(flow[i].x) || !FLOWCAL_ISFINITE(flow[i].y) ||
+            !FLOWCAL_ISFINITE(flow[i].u) || !FLOWCAL_ISFINITE(flow[i].v)) {
             return 0;
         }
     }

@@ -9,6 +9,7 @@
  * for entry i: c12, c13, c23 and w. */
 #define CW_OFF_DIAGONAL 0x1D6u
 
+#if defined(__OPTIMIZE_SIZE__) /* one loop each; written out, the -O2 build's are faster */
 void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9])
 {
     int i;
@@ -30,6 +31,34 @@ void flowcal_cw_from_vec(const flowcal_real e[9], flowcal_cw *cw)
         }
     }
 }
+#else
+void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9])
+{
+    e[0] = cw->c[0];
+    e[1] = FLOWCAL_SQRT2 * cw->c[1];
+    e[2] = FLOWCAL_SQRT2 * cw->c[2];
+    e[3] = cw->c[3];
+    e[4] = FLOWCAL_SQRT2 * cw->c[4];
+    e[5] = cw->c[5];
+    e[6] = FLOWCAL_SQRT2 * cw->w[0];
+    e[7] = FLOWCAL_SQRT2 * cw->w[1];
+    e[8] = FLOWCAL_SQRT2 * cw->w[2];
+}
+
+void flowcal_cw_from_vec(const flowcal_real e[9], flowcal_cw *cw)
+{
+    const flowcal_real h = FLOWCAL_RSQRT2;
+    cw->c[0] = e[0];
+    cw->c[1] = h * e[1];
+    cw->c[2] = h * e[2];
+    cw->c[3] = e[3];
+    cw->c[4] = h * e[4];
+    cw->c[5] = e[5];
+    cw->w[0] = h * e[6];
+    cw->w[1] = h * e[7];
+    cw->w[2] = h * e[8];
+}
+#endif
 
 int flowcal_cw_normalize(flowcal_cw *cw)
 {
