@@ -5,6 +5,33 @@
  */
 #include "pair.h"
 
+/* The entries of the 9-vector that carry a factor sqrt 2 (the off-diagonal ones), bit i
+ * for entry i: c12, c13, c23 and w. */
+#define CW_OFF_DIAGONAL 0x1D6u
+
+#if defined(__OPTIMIZE_SIZE__) /* one loop each; written out, the -O2 build's are faster */
+void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9])
+{
+    int i;
+    for (i = 0; i < 9; i++) {
+        const flowcal_real x = (i < 6) ? cw->c[i] : cw->w[i - 6];
+        e[i] = ((CW_OFF_DIAGONAL >> i) & 1u) ? FLOWCAL_SQRT2 * x : x;
+    }
+}
+
+void flowcal_cw_from_vec(const flowcal_real e[9], flowcal_cw *cw)
+{
+    int i;
+    for (i = 0; i < 9; i++) {
+        const flowcal_real x = ((CW_OFF_DIAGONAL >> i) & 1u) ? FLOWCAL_RSQRT2 * e[i] : e[i];
+        if (i < 6) {
+            cw->c[i] = x;
+        } else {
+            cw->w[i - 6] = x;
+        }
+    }
+}
+#else
 void flowcal_cw_to_vec(const flowcal_cw *cw, flowcal_real e[9])
 {
     e[0] = cw->c[0];
@@ -31,6 +58,7 @@ void flowcal_cw_from_vec(const flowcal_real e[9], flowcal_cw *cw)
     cw->w[1] = h * e[7];
     cw->w[2] = h * e[8];
 }
+#endif
 
 int flowcal_cw_normalize(flowcal_cw *cw)
 {
