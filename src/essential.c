@@ -221,7 +221,6 @@ flowcal_status flowcal_essential_motion(const flowcal_ctx *cx, const flowcal_cw 
     const flowcal_real tol = cx->opt->degeneracy_tol;
     flowcal_key *k = &ws->k;
     flowcal_cw *pn = &ws->pn;
-    int i;
     *pn = *cw;
     /* ||W||^2 = 2|w|^2 of the normalised pair is 0 for v = 0 (eq. 11), as in §5 */
     if (!flowcal_cw_normalize(pn) ||
@@ -235,6 +234,7 @@ flowcal_status flowcal_essential_motion(const flowcal_ctx *cx, const flowcal_cw 
         return FLOWCAL_ERR_NO_TRANSLATION;
     }
     if (k->v[2] < 0) {
+        int i;
         for (i = 0; i < 3; i++) {
             k->v[i] = -k->v[i]; /* v3 >= 0 until the depths decide (§6); omega keeps */
         }
