@@ -152,10 +152,10 @@ static void check_coverage(coverage *me, coverage *ctl)
  *                82% / 81%, median |f err| 11.5% / 11.3%
  *   control:     58 / 60 of 60 answered, within 1 sigma 69% / 68%, within 3 sigma
  *                100% / 98%, median |f err| 1.8% / 1.8%
- * and since AUTO's sigma holds its doubt between the models (session 8, NOTES-DEV
- * decision 49): model error 44 / 46 answered, within 3 sigma 89% / 89%; control 57 /
- * 60, 100% / 98% (within 1 sigma 68% / 68%); since AUTO's constant-focal answers
- * average in the zooming model (decision 52): model error 44 / 44, 91% / 91%; control
+ * and since AUTO's sigma holds its doubt between the models ("AUTO model doubt"):
+ * model error 44 / 46 answered, within 3 sigma 89% / 89%; control 57 / 60, 100% /
+ * 98% (within 1 sigma 68% / 68%); since AUTO's constant-focal answers average in the
+ * zooming model ("AUTO model average"): model error 44 / 44, 91% / 91%; control
  * 54 / 55 answered (the others focal_undetermined: the zooming fit cannot fix f there),
  * 100% / 98%, within 1 sigma 76% / 75%. FLOWCAL_MODEL_FIXED_FOCAL, which nothing
  * checked here before session 11 (at 44255ad, double / float): model error 51 / 51
@@ -270,10 +270,11 @@ static void test_known_focal_coverage(void **state)
  * vibration: scene_random()'s rotation scaled to 3%, so the median flow is 0.13-0.28
  * px/frame. No motion moves the camera, so no answer may come back ok with a v_dir.
  * Measured: 4 of these 30 seeds answered ok before flowcal_reconstruct()'s cheirality
- * gate (NOTES-DEV decision 51), 0 with it (4 no_translation then; since decision 52
- * 2, the others focal_undetermined or no_consensus); float 2 and 0. With a faster vibration the flow is a rotation the
- * model cannot tell from translation over a smooth depth (scaled to 10%: 6 of 30 ok, f
- * within 2.2 sigma, v meaningless), which this test does not cover. */
+ * gate ("Cheirality gate"), 0 with it (4 no_translation then; since "AUTO model
+ * average" 2, the others focal_undetermined or no_consensus); float 2 and 0. With a
+ * faster vibration the flow is a rotation the model cannot tell from translation over a
+ * smooth depth (scaled to 10%: 6 of 30 ok, f within 2.2 sigma, v meaningless), which
+ * this test does not cover. */
 #if defined(__FAST_MATH__) && defined(FLOWCAL_REAL_FLOAT)
 /* clang -O2 -ffast-math, float: 2 of the 30 answer ok as zooms (f 141-200% off at
  * 2.6-4.1 sigma, every depth in front: the zoom and a translation along the axis fit

@@ -555,7 +555,7 @@ static void test_fusion_restart_and_input(void **state)
 /*
  * Many samples (n = 6000, 25% outliers, the defaults): the refinement's steps far from
  * the minimum run on a subset of 1024 samples, and Newton's steps over all of them
- * finish (refine.c, NOTES-DEV decision 45). Without that finish the answer would sit
+ * finish (refine.c, "LM subset for large n"). Without that finish the answer would sit
  * about sqrt(6000 / 1024) = 2.4 of its sd from the minimum over all samples, and
  * within 1 sigma of the truth would fall from about 68% to under 30%. Measured
  * (40 constant-focal scenes whose CRB on f is at most 2%): see the message; bounds as
@@ -607,24 +607,25 @@ static void test_many_samples(void **state)
  * bench's scenes: tests/scene.c scene_random(), fdot 1% of f per frame): a constant
  * focal length that its Tukey refinement fits to under half the samples the zoom fits
  * is no answer, and the zoom's undetermined fdot none either (model.c choose_fixed(),
- * NOTES-DEV decision 47: focal_undetermined). Measured over
+ * "AUTO half-support rule": focal_undetermined). Measured over
  * these 200 scenes, ok answers more than 10 f_sigma from the truth: double 7 without
  * that check, 3 with it; float 3 and 2. Bound 4: the double build fails without it.
  * The answers: 176 of 200 before AUTO's f_sigma held its doubt between the models
- * (model.c model_weight(), NOTES-DEV decision 49); with it 124 (double) / 128
+ * (model.c model_weight(), "AUTO model doubt"); with it 124 (double) / 128
  * (float), the others focal_undetermined: on these scenes fdot = 0 moves f by 30-150%
  * (forward motion absorbs the zoom), and the jackknife's own noise reads as model
  * error on about half of them. FREE answers 167 here. Bound 110: a doubt that
  * refuses every such zoom (weight 1, not 1 - 1/phi) answers 90 and fails. Where AUTO
  * takes fdot = 0 its f_sigma now averages in the zooming model (model.c
- * model_average(), NOTES-DEV decision 52): ok answers over 10 f_sigma off, double /
+ * model_average(), "AUTO model average"): ok answers over 10 f_sigma off, double /
  * float, 2 / 1 -> 0 / 0, over 50% off 7 / 11 -> 3 / 8, answers 124 / 129 -> 120 / 126
  * (float with gcc or clang -O2 -ffast-math: 0-1 and 9); bounds 1 and 10, so that each
  * build fails one of them without it. Since the doubt also takes the shift from the
- * fit's normal equations (decision 55), 120 / 126 -> 107 / 114 answers, none over
+ * fit's normal equations ("AUTO model doubt"), 120 / 126 -> 107 / 114 answers, none over
  * 10 f_sigma: bound 100 (the doubt at weight 1 still fails it). With AUTO's second
- * test where the jackknife shows model error (decision 57): 106 / 112, over 50% off
- * 3 / 8; without its whole-difference term in f's variance 6 / 12 (float fails).
+ * test where the jackknife shows model error ("AUTO quasi-likelihood ratio"): 106 / 112,
+ * over 50% off 3 / 8; without its whole-difference term in f's variance 6 / 12 (float
+ * fails).
  */
 #define NA 1000
 static flowcal_flow g_flow_a[NA];

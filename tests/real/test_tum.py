@@ -36,9 +36,9 @@ every frame k and step s (s = 1, 2, 3 where possible):
     the RS-corrected flow with --fixed-focal and --no-robust;
   * issue 14's honesty of f_sigma: of the default's answers on both flows, at most one
     is more than 3 f_sigma from the truth (2 of 23 at f1ddda8; 0 of 23 since the doubt
-    between AUTO's models also takes the fit's normal equations, NOTES-DEV decision 55);
+    between AUTO's models also takes the fit's normal equations, "AUTO model doubt");
   * issue 14's wrong basins: no default answer with v over 90 degrees off, and AUTO
-    zooms on few of the answers of this prime lens (decision 57).
+    zooms on few of the answers of this prime lens ("AUTO quasi-likelihood ratio").
 Re-record after a deliberate change: FLOWCAL_TUM_RECORD=1 python3 -m pytest tests/real -q -s
 prints the new tables.
 """
@@ -70,7 +70,7 @@ STATUSES = {"ok", "bad_arg", "workspace_too_small", "too_few_points", "nonfinite
 CONFIGS = ("default", "no-robust", "fixed-focal")
 # failures seen on these frames (2026-12-13: no_real_focal; 2026-12-14: focal_undetermined;
 # 2026-12-23: no_translation, the cheirality gate of flowcal_reconstruct(), NOTES-DEV
-# decision 51, on --no-robust answers whose v was 170 degrees off); another kind of
+# "Cheirality gate", on --no-robust answers whose v was 170 degrees off); another kind of
 # failure is a change to look at
 FAIL_STATUSES = {"no_real_focal", "focal_undetermined", "no_translation"}
 # a recorded answer this far off in v may become no_translation: the gate refuses it
@@ -127,9 +127,9 @@ RECORDED_FUSION = {  # flowcal 7f34105
     ("rs", "fixed-focal"): -0.018,
 }
 FUSION_TARGET = run_tum.FUSION_TARGET   # issue 9: within 3% of the calibration
-# (the plain flow with the defaults met it at +2.7% after NOTES-DEV decision 54, and
-# is at +3.8-4.3% since decisions 55 and 57 reweighted its frames: not held here; the
-# model's own optimum on the plain flow fuses to +5.5-7.0%, decision 58)
+# (the plain flow with the defaults met it at +2.7% after "AUTO constant-focal start",
+# and is at +3.8-4.7% since "AUTO model doubt" and later rules reweighted its frames:
+# not held here; the model's own optimum fuses to +5.5-7.0%, "Plain-flow shutter limit")
 FUSION_TARGET_MET = {("rs", "no-robust"), ("rs", "fixed-focal")}
 RS_READOUT = run_tum.RS_READOUT
 ACCEPT_MEDIAN_F = 0.10      # issue 6 acceptance, met on the RS-corrected flow
@@ -301,7 +301,7 @@ def default_answers(runs):
 def test_default_sigma_covers(runs):
     """Issue 14: >= 90% of the answers within 3 f_sigma of the truth on real flow. Over
     the default's answers on the plain and the RS-corrected flow (23 at seed 1): at most
-    one outside (decision 55: none; at f1ddda8 two, the plain (3, 2) at 5.2 and the
+    one outside ("AUTO model doubt": none; at f1ddda8 two, the plain (3, 2) at 5.2 and the
     RS-corrected (4, 1) at 3.1 f_sigma)."""
     got = default_answers(runs)
     out = [(tag, r["k"], r["s"], z) for tag, r, o in got
@@ -324,11 +324,11 @@ def test_no_answer_half_off(runs):
 
 
 def test_default_v_sigma_covers(runs):
-    """v_dir_sigma holds the doubt between AUTO's models too (NOTES-DEV decision 56): the
+    """v_dir_sigma holds the doubt between AUTO's models too ("AUTO v doubt"): the
     angle between the zooming and the constant-focal answers' v. Of the default's 23
     answers on both flows, v within 3 v_dir_sigma of the truth's direction (as a line):
     5 before (2 of 14 plain, 3 of 9 RS-corrected: 8-15 degrees off at 1-3 degrees of
-    sigma), 13 with it (7 and 6; still 13 after decision 57 turned the two wrong
+    sigma), 13 with it (7 and 6; still 13 after the quasi-likelihood ratio turned the two wrong
     basins, 48 and 32 degrees off as lines, into constant-focal answers); bound 11. The
     rest is partly the mocap truth's own error over the 10 ms window."""
     got = [o for _, _, o in default_answers(runs) if o.get("v_dir_sigma_deg") is not None]
@@ -340,7 +340,7 @@ def test_default_v_sigma_covers(runs):
 
 def test_default_constant_focal_start(runs):
     """AUTO's constant-focal refinement starts at the zooming fit's first-order fdot = 0
-    minimum (NOTES-DEV decision 54): on the plain flow (7, 1) and (6, 2) reach
+    minimum ("AUTO constant-focal start"): on the plain flow (7, 1) and (6, 2) reach
     --fixed-focal's answer (-23%, -10%) instead of stopping where fdot = 0 keeps under
     half the zoom's samples (focal_undetermined). The default answered 14 of 15 frames
     (12 at 44255ad); since "Doubt at two sd" refuses those two (f_sigma 0.74 and 0.69 f:
@@ -355,9 +355,9 @@ def test_default_constant_focal_start(runs):
 def test_default_no_wrong_basin(runs):
     """Issue 14, item 3: v pointing backwards must be caught. Where the jackknife shows
     model error, AUTO's zoom must also pass a quasi-likelihood ratio against the
-    constant-focal refinement (NOTES-DEV decision 57): the plain (1, 1) and (2, 2),
-    zooms with v 126 and 149 degrees off at 5be6e5c, are now constant-focal answers
-    with v on the right side. Of the default's answers on both flows, none has v more
+    constant-focal refinement ("AUTO quasi-likelihood ratio"): the plain (1, 1) and (2, 2),
+    zooms with v 126 and 149 degrees off at 5be6e5c, became constant-focal answers
+    with v on the right side (and are refused since "Doubt at two sd"). Of the default's answers on both flows, none has v more
     than 90 degrees from the truth; and AUTO, on this prime lens, zooms on at most 6 of
     them (10 of 23 before)."""
     got = default_answers(runs)
