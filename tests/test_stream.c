@@ -8,6 +8,7 @@
 #include "testutil.h"
 #include "track_scene.h"
 
+#include <float.h>
 #include <stdlib.h>
 
 #if defined(FLOWCAL_REAL_FLOAT)
@@ -455,6 +456,154 @@ static void test_stream_bad_input(void **state)
     }
 }
 
+/* A tracks struct the caller damaged (a field overwritten, a window never
+ * initialised): every call refuses it with bad_arg and writes nothing; missing
+ * arguments likewise. And the paths a good window takes that the other tests do not:
+ * min_frames under 3 (a quadratic needs three: taken as 3), time stamps so far apart
+ * that their difference overflows (nonfinite). */
+static void test_tracks_damaged(void **state)
+{
+    unsigned char mem[FLOWCAL_TRACKS_SIZE(3, 3) + 16];
+    flowcal_tracks tr, bad;
+    flowcal_real xy[6] = {10, 20, 30, 40, 50, 60};
+    uint8_t st[3] = {1, 1, 1};
+    flowcal_flow flow[3];
+    flowcal_track_flow out = {flow, NULL, NULL, 0, 0, 0};
+    flowcal_track_options opt;
+    const size_t need = flowcal_tracks_size(3, 3);
+    const flowcal_real big =
+        (flowcal_real)((sizeof(flowcal_real) == sizeof(float)) ? FLT_MAX : DBL_MAX);
+    int k, j;
+    (void)state;
+    flowcal_track_options_init(NULL); /* no options to set: nothing happens */
+    assert_int_equal(flowcal_tracks_init(&tr, 0, 3, mem, sizeof mem), FLOWCAL_ERR_BAD_ARG);
+    assert_int_equal(flowcal_tracks_init(&tr, 3, 3, mem, need), FLOWCAL_OK);
+    assert_int_equal(flowcal_tracks_push(&tr, 0, xy, NULL), FLOWCAL_ERR_BAD_ARG);
+    for (j = 0; j < 3; j++) {
+        for (k = 0; k < 6; k++) {
+            xy[k] += (flowcal_real)(k + 1);
+        }
+        assert_int_equal(flowcal_tracks_push(&tr, (flowcal_real)j, xy, st), FLOWCAL_OK);
+    }
+    for (k = 0; k < 8; k++) {
+        bad = tr;
+        switch (k) {
+        case 0: bad.xy = NULL; break;
+        case 1: bad.seen = NULL; break;
+        case 2: bad.age = NULL; break;
+        case 3: bad.slots = 0; break;
+        case 4: bad.window = 1; break;
+        case 5: bad.window = FLOWCAL_TRACKS_MAX_WINDOW + 2; break;
+        case 6: bad.count = bad.window + 1; break;
+        default: bad.head = bad.window; break;
+        }
+        out.n = 99;
+        assert_int_equal(flowcal_tracks_push(&bad, 9, xy, st), FLOWCAL_ERR_BAD_ARG);
+        assert_int_equal(flowcal_tracks_flow(&bad, NULL, &out), FLOWCAL_ERR_BAD_ARG);
+        assert_int_equal(out.n, 99);
+    }
+    assert_int_equal(flowcal_tracks_flow(&tr, NULL, NULL), FLOWCAL_ERR_BAD_ARG);
+    /* min_frames 2 is taken as 3: the three points of a quadratic in the window of 3 */
+    flowcal_track_options_init(&opt);
+    opt.min_frames = 2;
+    assert_int_equal(flowcal_tracks_flow(&tr, &opt, &out), FLOWCAL_OK);
+    assert_int_equal(out.n, 3);
+    /* x moved by 1, 2, ... per unit time in slot 0: the velocity is exact */
+    assert_true(fabs((double)flow[0].u - 1) < 1e-4);
+    /* stamps 1.6 times the largest real apart around the centre: the step overflows */
+    assert_int_equal(flowcal_tracks_init(&tr, 3, 3, mem, need), FLOWCAL_OK);
+    assert_int_equal(flowcal_tracks_push(&tr, -big, xy, st), FLOWCAL_OK);
+    assert_int_equal(flowcal_tracks_push(&tr, big * (flowcal_real)0.6, xy, st), FLOWCAL_OK);
+    assert_int_equal(flowcal_tracks_push(&tr, big * (flowcal_real)0.9, xy, st), FLOWCAL_OK);
+    assert_int_equal(flowcal_tracks_flow(&tr, NULL, &out), FLOWCAL_ERR_NONFINITE);
+}
+
+/*
+ * A stream the caller damaged is refused (bad_arg); the options' defaults are set
+ * only where there are options. And the stream's bookkeeping on a synthetic camera
+ * (track_scene, 0.3 px): with a history of 4 answers the history fills and the oldest
+ * answer is dropped, the fused f still within 3 of its sigma; with a stride of 3 a
+ * frame in three is solved; with the focal length known no answer is fused (nothing
+ * to fuse: f is given), and the answers are still counted.
+ */
+static void test_stream_bookkeeping(void **state)
+{
+    flowcal_stream_options o;
+    flowcal_stream str, bad;
+    static unsigned char mem[1 << 16];
+    static flowcal_real xy[2 * TRACK_SCENE_MAX_POINTS];
+    static uint8_t st[TRACK_SCENE_MAX_POINTS], prev[TRACK_SCENE_MAX_POINTS];
+    track_scene s;
+    int k, cfg;
+    uint32_t j;
+    (void)state;
+    flowcal_stream_options_init(NULL); /* nothing to set */
+    flowcal_stream_options_init(&o);
+    assert_int_equal(flowcal_stream_init(&str, 8, &o, mem, sizeof mem), FLOWCAL_OK);
+    for (k = 0; k < 4; k++) {
+        bad = str;
+        switch (k) {
+        case 0: bad.work = NULL; break;
+        case 1: bad.frame.flow = NULL; break;
+        case 2: bad.answers = NULL; break;
+        default: bad.answered_at = NULL; break;
+        }
+        assert_int_equal(flowcal_stream_push(&bad, 0, xy, st, NULL), FLOWCAL_ERR_BAD_ARG);
+        assert_int_equal(bad.tracks.pushed, 0);
+    }
+    track_scene_init(&s, 3, 300, 0.030, 0.3);
+    for (cfg = 0; cfg < 3; cfg++) {
+        size_t need;
+        void *m;
+        flowcal_stream_options_init(&o);
+        o.solve.cx = (flowcal_real)s.cx;
+        o.solve.cy = (flowcal_real)s.cy;
+        o.track.line_delay = (flowcal_real)(s.readout / s.height);
+        o.track.row0 = (flowcal_real)s.row0;
+        if (cfg == 0) {
+            o.history = 4;
+        } else if (cfg == 1) {
+            o.stride = 3;
+        } else {
+            o.solve.model = FLOWCAL_MODEL_KNOWN_FOCAL;
+            o.solve.focal = (flowcal_real)s.f;
+        }
+        need = flowcal_stream_size((uint32_t)s.points, &o);
+        assert_true(need > 0);
+        m = malloc(need); /* the test's memory; the library allocates nothing */
+        assert_non_null(m);
+        assert_int_equal(flowcal_stream_init(&str, (uint32_t)s.points, &o, m, need),
+                         FLOWCAL_OK);
+        memset(prev, 0, sizeof prev);
+        for (j = 0; j < 40; j++) {
+            track_scene_frame(&s, j, xy, st, prev);
+            assert_true(flowcal_stream_push(&str, (flowcal_real)track_scene_time(&s, j), xy, st,
+                                            NULL) <= 0);
+        }
+        print_message("bookkeeping %d: %u evaluated, %u answered, %u held, fused %s f %.1f "
+                      "sd %.1f (truth %.0f)\n", cfg, str.evaluated, str.answered, str.stored,
+                      flowcal_status_str(str.fused.status), (double)str.fused.f,
+                      (double)str.fused.f_sigma, s.f);
+        if (cfg == 0) {
+            assert_int_equal(str.evaluated, 36); /* from the 5th frame on */
+            assert_int_equal(str.stored, 4);
+            assert_true(str.answered > 4);
+            assert_true(str.recent < str.evaluated); /* the history spans its 4 answers */
+            assert_int_equal(str.fused.status, FLOWCAL_OK); /* within 3 of its sigma */
+            assert_true(fabs((double)str.fused.f - s.f) < 3 * (double)str.fused.f_sigma);
+        } else if (cfg == 1) {
+            assert_int_equal(str.evaluated, 12); /* frames 5, 8, ..., 38 */
+            assert_true(str.answered >= 3);
+        } else {
+            assert_int_equal(str.evaluated, 36);
+            assert_true(str.answered > 0);
+            assert_int_equal(str.stored, 0);
+            assert_true(str.fused.f == 0);
+        }
+        free(m);
+    }
+}
+
 /* flowcal_fusion_add_result(): the model-error part never shrinks below the frames'
  * own, and with no model error it is flowcal_fusion_add() exactly. */
 static void test_fusion_model_error(void **state)
@@ -498,6 +647,8 @@ int main(void)
         cmocka_unit_test(test_lineage),
         cmocka_unit_test(test_tracks_bad_input),
         cmocka_unit_test(test_stream_bad_input),
+        cmocka_unit_test(test_tracks_damaged),
+        cmocka_unit_test(test_stream_bookkeeping),
         cmocka_unit_test(test_fusion_model_error),
         cmocka_unit_test(test_stream_rolling_shutter_fused),
         cmocka_unit_test(test_stream_straight_ahead),
