@@ -156,7 +156,10 @@ flowcal_status flowcal_check_inputs(const flowcal_flow *flow, size_t n,
                                     const flowcal_options *opt_in, const void *work,
                                     size_t work_size)
 {
-    flowcal_status st = (opt_in != NULL) ? check_options(opt_in) : FLOWCAL_OK;
+    /* the defaults' model is AUTO, which a build without self-calibration left out */
+    flowcal_status st = (opt_in != NULL)               ? check_options(opt_in)
+                        : FLOWCAL_WITH_SELF_CALIBRATION ? FLOWCAL_OK
+                                                        : FLOWCAL_ERR_UNSUPPORTED;
     size_t need;
     if (st == FLOWCAL_OK && n < FLOWCAL_MIN_POINTS) {
         st = FLOWCAL_ERR_TOO_FEW_POINTS;

@@ -94,6 +94,15 @@ static void test_models(void **state)
     } else {
         assert_int_equal(st, FLOWCAL_ERR_UNSUPPORTED);
     }
+    /* the defaults (opt NULL) are AUTO's: where the build left self-calibration out,
+     * unsupported at once, before a sample is drawn */
+    st = flowcal_solve(g_flow, N, NULL, g_work, sizeof g_work, &res, NULL, NULL, NULL);
+    if (FLOWCAL_WITH_SELF_CALIBRATION) {
+        assert_true(st != FLOWCAL_ERR_UNSUPPORTED);
+    } else {
+        assert_int_equal(st, FLOWCAL_ERR_UNSUPPORTED);
+        assert_int_equal(res.samples, 0);
+    }
     exact_scene(&s, 7, 1);
     st = solve_model(&s, FLOWCAL_MODEL_FREE, &res);
     if (FLOWCAL_WITH_ZOOM) {
