@@ -133,8 +133,9 @@ static flowcal_real model_average(flowcal_real z2, size_t used, flowcal_real sd_
  * the four TUM plain answers it refuses had f_sigma 0.69-1.18 f (one +105% off, at
  * 0.5 sd); RS-corrected TUM and Oxford unchanged; the synthetic model error lost 2
  * of 33 answers (defaults; 4-15% off), its control 1 of 26; the bench's weak zooms
- * (flowcal_bench --accuracy) 2-7 more of 100 per row. And f beyond FLOWCAL_F_AFFINE: a refinement that ran towards an affine
- * camera, where both spreads can look small along a flat valley.
+ * (flowcal_bench --accuracy) 2-7 more of 100 per row. And f beyond FLOWCAL_F_AFFINE:
+ * a refinement that ran towards an affine camera, where both spreads can look small
+ * along a flat valley.
  */
 static int undetermined(const flowcal_key *key, const flowcal_real sd[7], flowcal_real doubt)
 {
